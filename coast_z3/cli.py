@@ -1,0 +1,240 @@
+"""The ``coast-z3`` command line.
+
+Contract (see docs/cli.md): exit code 0 solved / ok, 1 not solved, 2 bad input or rejected,
+3 internal error. ``--json`` prints exactly one JSON object on stdout; logs go to stderr. Bad
+input never prints a traceback: our typed errors already say file, line, column and what to do.
+
+Only what a command needs is imported inside it, so ``coast-z3 plan`` costs little more than
+Python's start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from typing import Any
+
+from . import __version__
+from .errors import CoastZ3Error
+
+EXIT_OK, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+DEFAULT_PLANNER = "bfs"
+log = logging.getLogger("coast_z3")
+
+
+def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
+    if getattr(args, "json", False):
+        sys.stdout.write(json.dumps(payload, sort_keys=False) + "\n")
+    else:
+        sys.stdout.write(text + ("\n" if text and not text.endswith("\n") else ""))
+
+
+def _result_payload(status: str, reason: str, plan: list[list[str]] | None = None,
+                    cost: float | None = None, time_s: float = 0.0,
+                    stats: dict[str, Any] | None = None) -> dict[str, Any]:
+    return {"status": status, "reason": reason, "plan": plan or [], "cost": cost,
+            "time_s": round(time_s, 6), "stats": stats or {}}
+
+
+# --------------------------------------------------------------------------- plan
+
+
+def _load(domain_path: str, problem_path: str):
+    from .pddl import load_domain, load_problem
+
+    domain = load_domain(domain_path)
+    problem = load_problem(problem_path, domain)
+    return domain, problem
+
+
+def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> int:
+    from .pddl import ground, validate_plan
+    from .planners import solve_task
+
+    start = time.perf_counter()
+    domain, problem = _load(domain_path, problem_path)
+    parsed = time.perf_counter()
+    task = ground(domain, problem)
+    grounded = time.perf_counter()
+    result = solve_task(args.planner, task, time_limit=args.time_limit, seed=args.seed)
+    total = time.perf_counter() - start
+    stats: dict[str, Any] = {
+        "planner": args.planner,
+        "parse_time_s": round(parsed - start, 6),
+        "ground_time_s": round(grounded - parsed, 6),
+        "facts": task.num_facts,
+        "actions": len(task.actions),
+        "axioms": len(task.axioms),
+    }
+    stats.update({k: (round(v, 6) if isinstance(v, float) else v)
+                  for k, v in result.stats.items()})
+    if not result.status.solved:
+        payload = _result_payload(result.status.json_status, result.reason, time_s=total,
+                                  stats=stats)
+        _emit(args, payload, f"no plan ({result.status.json_status}): {result.reason}")
+        return EXIT_INTERNAL if result.status.json_status == "error" else EXIT_NOT_SOLVED
+    plan = list(result.plan or ())
+    check = validate_plan(domain, problem, plan)
+    stats["validated"] = check.valid
+    if not check.valid:  # a backend bug: never hand out a wrong plan as a solution
+        payload = _result_payload("error", f"the planner returned an invalid plan: "
+                                  f"{check.message}", time_s=total, stats=stats)
+        _emit(args, payload, f"error: the planner returned an invalid plan: {check.message}")
+        return EXIT_INTERNAL
+    steps = [[a.name, *a.args] for a in plan]
+    lines = [f"({' '.join(step)})" for step in steps]
+    lines.append(f"; {len(plan)} step(s), cost {result.cost:g}, {total:.3f} s "
+                 f"({args.planner}); validated")
+    _emit(args, _result_payload("solved", result.reason, steps, result.cost, total, stats),
+          "\n".join(lines))
+    return EXIT_OK
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    return _run_plan(args, args.domain, args.problem)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Classical planning on a bundled blocksworld task (the TAMP demo replaces this later)."""
+    import tempfile
+    from pathlib import Path
+
+    from .domains import classical
+
+    with tempfile.TemporaryDirectory(prefix="coast-z3-demo-") as tmp:
+        problem_path = Path(tmp) / "blocks-6.pddl"
+        problem_path.write_text(classical.blocksworld(6, seed=0), encoding="utf-8")
+        if not args.json:
+            sys.stderr.write("coast-z3 demo: blocksworld with 6 blocks, bundled domain, "
+                             f"planner {args.planner}\n")
+        return _run_plan(args, classical.domain_path("blocksworld"), str(problem_path))
+
+
+# --------------------------------------------------------------------------- validate
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import PlanFormatError
+    from .pddl import read_plan, validate_plan
+
+    domain, problem = _load(args.domain, args.problem)
+    path = Path(args.plan)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise PlanFormatError(f"cannot read the plan file: {error.strerror}",
+                              filename=str(path)) from None
+    steps = read_plan(text, str(path))
+    result = validate_plan(domain, problem, steps)
+    payload = {"status": "ok" if result.valid else "invalid", "reason": result.message,
+               "valid": result.valid, "failed_step": result.failed_step,
+               "steps": len(steps), "cost": result.cost}
+    _emit(args, payload, result.message)
+    return EXIT_OK if result.valid else EXIT_NOT_SOLVED
+
+
+# --------------------------------------------------------------------------- list-backends
+
+
+def cmd_list_backends(args: argparse.Namespace) -> int:
+    from .planners import backends
+
+    rows = []
+    for info in backends():
+        ok, why = info.available()
+        rows.append({"name": info.name, "available": ok, "why_not": why,
+                     "features": sorted(info.features), "description": info.description})
+    text = "\n".join(
+        f"{r['name']:<8} {'yes' if r['available'] else 'NO ':<4} "
+        f"{', '.join(r['features'])}\n         {r['description']}"
+        + (f"\n         unavailable: {r['why_not']}" if r["why_not"] else "")
+        for r in rows)
+    _emit(args, {"status": "ok", "backends": rows}, text)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="coast-z3",
+        description="Task and motion planning with a Z3 SMT task planner and learned "
+                    "constraints.")
+    parser.add_argument("--version", action="version", version=f"coast-z3 {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--json", action="store_true",
+                       help="print exactly one JSON object on stdout")
+
+    def planning(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--planner", default=DEFAULT_PLANNER,
+                       help=f"task-planner backend (default {DEFAULT_PLANNER}; see list-backends)")
+        p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                       help="wall-clock limit for the planner in seconds")
+        p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+
+    p = sub.add_parser("plan", help="classical planning on PDDL files")
+    p.add_argument("domain", help="domain PDDL file")
+    p.add_argument("problem", help="problem PDDL file")
+    planning(p)
+    common(p)
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("validate", help="check a plan against a domain and problem")
+    p.add_argument("domain")
+    p.add_argument("problem")
+    p.add_argument("plan", help="plan file: one (action arg ...) per line, ';' comments")
+    common(p)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("demo", help="the main job on an embedded default (no API key needed)")
+    planning(p)
+    common(p)
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("list-backends", help="the task-planner backends and their features")
+    common(p)
+    p.set_defaults(func=cmd_list_backends)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
+    if getattr(args, "time_limit", None) is not None and args.time_limit <= 0:
+        parser.error("--time-limit must be positive")
+    try:
+        return args.func(args)
+    except CoastZ3Error as error:  # bad input: the message says where and what, no traceback
+        if getattr(args, "json", False):
+            sys.stdout.write(json.dumps(_result_payload("error", str(error))) + "\n")
+        sys.stderr.write(f"coast-z3: error: {error}\n")
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("coast-z3: interrupted\n")
+        return EXIT_NOT_SOLVED
+    except Exception as error:  # a bug: say so, with the traceback, and exit 3
+        traceback.print_exc(file=sys.stderr)
+        if getattr(args, "json", False):
+            sys.stdout.write(json.dumps(_result_payload(
+                "error", f"internal error: {type(error).__name__}: {error}")) + "\n")
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,165 @@
+"""Classical planning domains with seeded problem generators.
+
+These exercise the PDDL front end and every task-planner backend; they are written for this
+package (blocksworld, gripper, logistics, briefcase with conditional effects and derived
+predicates, warehouse with quantified and disjunctive preconditions). Each generator returns
+the problem as PDDL text and takes an explicit seed, so a benchmark set is reproducible.
+"""
+
+from __future__ import annotations
+
+import random
+from importlib import resources
+
+DOMAINS = ("blocksworld", "gripper", "logistics", "briefcase", "warehouse")
+
+
+def domain_text(name: str) -> str:
+    """The PDDL text of a bundled classical domain."""
+    if name not in DOMAINS:
+        raise KeyError(f"unknown classical domain {name!r}; known: {', '.join(DOMAINS)}")
+    return resources.files(__package__).joinpath("pddl", f"{name}.pddl").read_text("utf-8")
+
+
+def domain_path(name: str) -> str:
+    """A filesystem path to the bundled domain file (for the command line and Fast Downward)."""
+    domain_text(name)  # validates the name
+    return str(resources.files(__package__).joinpath("pddl", f"{name}.pddl"))
+
+
+def _rng(seed: int | random.Random) -> random.Random:
+    return seed if isinstance(seed, random.Random) else random.Random(seed)
+
+
+def _towers(blocks: list[str], rng: random.Random) -> list[list[str]]:
+    order = list(blocks)
+    rng.shuffle(order)
+    towers: list[list[str]] = []
+    for block in order:
+        if towers and rng.random() < 0.6:
+            rng.choice(towers).append(block)
+        else:
+            towers.append([block])
+    return towers
+
+
+def _tower_atoms(towers: list[list[str]]) -> list[str]:
+    atoms = []
+    for tower in towers:
+        atoms.append(f"(ontable {tower[0]})")
+        atoms.extend(f"(on {upper} {lower})" for lower, upper in zip(tower, tower[1:]))
+        atoms.append(f"(clear {tower[-1]})")
+    return atoms
+
+
+def blocksworld(n: int, seed: int | random.Random = 0) -> str:
+    """Random initial and goal towers of ``n`` blocks."""
+    rng = _rng(seed)
+    blocks = [f"b{i}" for i in range(1, n + 1)]
+    init = _tower_atoms(_towers(blocks, rng)) + ["(handempty)"] + [f"(block {b})" for b in blocks]
+    goal = [a for a in _tower_atoms(_towers(blocks, rng)) if a.startswith("(on ")]
+    if not goal:
+        goal = ["(on b2 b1)"] if n >= 2 else ["(holding b1)"]
+    return _problem(f"blocks-{n}", "blocksworld", " ".join(blocks), init, goal)
+
+
+def gripper(balls: int, seed: int | random.Random = 0) -> str:
+    """All balls start in room a and must go to room b (the seed picks nothing; kept uniform)."""
+    del seed
+    names = [f"ball{i}" for i in range(1, balls + 1)]
+    objects = f"rooma roomb - room left right - gripper {' '.join(names)} - ball"
+    init = ["(at-robby rooma)", "(free left)", "(free right)"] + [f"(at {b} rooma)" for b in names]
+    goal = [f"(at {b} roomb)" for b in names]
+    return _problem(f"gripper-{balls}", "gripper", objects, init, goal)
+
+
+def logistics(cities: int, packages: int, trucks_per_city: int = 1, airplanes: int = 1,
+              locations_per_city: int = 2, seed: int | random.Random = 0) -> str:
+    """Packages at random locations, each to be delivered to another random location."""
+    rng = _rng(seed)
+    objects, init = [], []
+    locations: list[str] = []
+    airports: list[str] = []
+    for c in range(1, cities + 1):
+        city = f"city{c}"
+        objects.append(f"{city} - city")
+        airport = f"apt{c}"
+        airports.append(airport)
+        objects.append(f"{airport} - airport")
+        init.append(f"(in-city {airport} {city})")
+        in_city = [airport]
+        for loc in range(1, locations_per_city):
+            name = f"loc{c}-{loc}"
+            objects.append(f"{name} - location")
+            init.append(f"(in-city {name} {city})")
+            in_city.append(name)
+        locations.extend(in_city)
+        for t in range(1, trucks_per_city + 1):
+            truck = f"truck{c}-{t}"
+            objects.append(f"{truck} - truck")
+            init.append(f"(at {truck} {rng.choice(in_city)})")
+    for a in range(1, airplanes + 1):
+        objects.append(f"plane{a} - airplane")
+        init.append(f"(at plane{a} {rng.choice(airports)})")
+    goal = []
+    for p in range(1, packages + 1):
+        objects.append(f"pkg{p} - package")
+        start, end = rng.sample(locations, 2)
+        init.append(f"(at pkg{p} {start})")
+        goal.append(f"(at pkg{p} {end})")
+    return _problem(f"logistics-{cities}-{packages}", "logistics", " ".join(objects), init, goal)
+
+
+def briefcase(locations: int, items: int, seed: int | random.Random = 0) -> str:
+    """A ring of one-way roads with random lengths; items start and end at random locations."""
+    rng = _rng(seed)
+    locs = [f"l{i}" for i in range(1, locations + 1)]
+    names = [f"item{i}" for i in range(1, items + 1)]
+    init = [f"(case-at {locs[0]})", "(= (total-cost) 0)"]
+    for a, b in zip(locs, locs[1:] + locs[:1]):
+        if a != b:
+            init.append(f"(road {a} {b})")
+            init.append(f"(= (length {a} {b}) {rng.randint(1, 9)})")
+    for item in names:
+        start, end = (rng.sample(locs, 2) if len(locs) > 1 else (locs[0], locs[0]))
+        init.append(f"(at {item} {start})")
+        init.append(f"(wants {item} {end})")
+    objects = f"{' '.join(locs)} - location {' '.join(names)} - item"
+    return _problem(f"briefcase-{locations}-{items}", "briefcase", objects, init, ["(done)"],
+                    metric=True)
+
+
+def warehouse(zones: int, crates: int, robots: int = 2, seed: int | random.Random = 0) -> str:
+    """Zones in a corridor; every crate is assigned to a zone and every zone must be sealed."""
+    rng = _rng(seed)
+    zone_names = [f"z{i}" for i in range(1, zones + 1)]
+    robot_names = [f"r{i}" for i in range(1, robots + 1)]
+    crate_names = [f"c{i}" for i in range(1, crates + 1)]
+    init = []
+    for a, b in zip(zone_names, zone_names[1:]):
+        init += [f"(adjacent {a} {b})", f"(adjacent {b} {a})"]
+    for i, robot in enumerate(robot_names):
+        init += [f"(robot-at {robot} {zone_names[i % zones]})", f"(free {robot})"]
+    init.append(f"(strong {robot_names[0]})")
+    for crate in crate_names:
+        init.append(f"(crate-at {crate} {rng.choice(zone_names)})")
+        init.append(f"(assigned {crate} {rng.choice(zone_names)})")
+        if rng.random() < 0.3:
+            init.append(f"(heavy {crate})")
+    objects = (f"{' '.join(robot_names)} - robot {' '.join(crate_names)} - crate "
+               f"{' '.join(zone_names)} - zone")
+    goal = [f"(sealed {z})" for z in zone_names]
+    return _problem(f"warehouse-{zones}-{crates}", "warehouse", objects, init, goal)
+
+
+def _problem(name: str, domain: str, objects: str, init: list[str], goal: list[str],
+             metric: bool = False) -> str:
+    lines = [f"(define (problem {name})", f"  (:domain {domain})",
+             f"  (:objects {objects})", "  (:init"]
+    lines += [f"    {atom}" for atom in init]
+    lines.append("  )")
+    lines.append("  (:goal (and " + " ".join(goal) + "))")
+    if metric:
+        lines.append("  (:metric minimize (total-cost))")
+    lines.append(")")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,731 @@
+"""Grounding by relaxed reachability.
+
+Passes, each a function below:
+
+1. :func:`to_nnf` pushes negations to atoms and removes ``imply`` (negation normal form), so
+   that every atom occurrence has a polarity.
+2. :class:`_Grounder.relax` computes the atoms reachable when delete effects are ignored and
+   negative literals on fluents are assumed satisfiable (a sound over-approximation). Action and
+   axiom schemas are instantiated by joining the positive atoms of their precondition's
+   top-level conjunction against the atoms reached so far, so the cross product of all
+   parameters is never built; only parameters that no positive atom constrains are enumerated
+   over their type.
+3. :class:`_Grounder.instantiate` builds the ground formulas, simplified with the static facts
+   and the reachable set; quantifiers over the finite typed domains are expanded there.
+4. :class:`_Compiler` turns every ground formula into a conjunction of literals; a disjunction
+   becomes an auxiliary derived fact with one axiom per disjunct (no DNF blow-up).
+5. :func:`_prune_constants` removes fluent atoms that are true initially and never deleted
+   (they are as good as static), then facts are indexed and the :class:`GroundTask` is built.
+
+Derived predicates are stratified on the lifted domain (negation only on lower strata).
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections import defaultdict
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+from ..errors import GroundingError, PDDLSemanticError
+from .model import (
+    OBJECT,
+    Add,
+    And,
+    AndEffect,
+    Atom,
+    Condition,
+    Delete,
+    Domain,
+    Effect,
+    Equal,
+    Exists,
+    Falsity,
+    ForAll,
+    ForAllEffect,
+    FunctionTerm,
+    Imply,
+    IncreaseCost,
+    Not,
+    Or,
+    Problem,
+    Truth,
+    TypedName,
+    When,
+)
+from .task import (
+    AUX_PREFIX,
+    ConditionalEffect,
+    GroundAction,
+    GroundAxiom,
+    GroundingStats,
+    GroundTask,
+)
+
+Key = tuple[str, tuple[str, ...]]  # (predicate, args): the grounder's atom, cheaper than Atom
+# Ground formulas: True, False, ("lit", key, positive), ("and", parts), ("or", parts)
+Formula = object
+
+# --------------------------------------------------------------------------- normal form
+
+
+def to_nnf(cond: Condition, positive: bool = True) -> Condition:
+    """Negation normal form: ``Not`` only directly above an :class:`Atom` or :class:`Equal`."""
+    if isinstance(cond, (Atom, Equal)):
+        return cond if positive else Not(cond)
+    if isinstance(cond, Truth):
+        return cond if positive else Falsity()
+    if isinstance(cond, Falsity):
+        return cond if positive else Truth()
+    if isinstance(cond, Not):
+        return to_nnf(cond.operand, not positive)
+    if isinstance(cond, And):
+        parts = tuple(to_nnf(c, positive) for c in cond.operands)
+        return And(parts) if positive else Or(parts)
+    if isinstance(cond, Or):
+        parts = tuple(to_nnf(c, positive) for c in cond.operands)
+        return Or(parts) if positive else And(parts)
+    if isinstance(cond, Imply):
+        return to_nnf(Or((Not(cond.antecedent), cond.consequent)), positive)
+    if isinstance(cond, Exists):
+        body = to_nnf(cond.body, positive)
+        return Exists(cond.variables, body) if positive else ForAll(cond.variables, body)
+    if isinstance(cond, ForAll):
+        body = to_nnf(cond.body, positive)
+        return ForAll(cond.variables, body) if positive else Exists(cond.variables, body)
+    raise TypeError(f"not a condition: {cond!r}")
+
+
+def _conjuncts(cond: Condition) -> Iterator[Condition]:
+    if isinstance(cond, And):
+        for part in cond.operands:
+            yield from _conjuncts(part)
+    else:
+        yield cond
+
+
+def _atoms_with_polarity(cond: Condition, positive: bool = True) -> Iterator[tuple[str, bool]]:
+    """(predicate, polarity) of every atom occurrence, for stratification."""
+    if isinstance(cond, Atom):
+        yield cond.predicate, positive
+    elif isinstance(cond, Not):
+        yield from _atoms_with_polarity(cond.operand, not positive)
+    elif isinstance(cond, (And, Or)):
+        for part in cond.operands:
+            yield from _atoms_with_polarity(part, positive)
+    elif isinstance(cond, Imply):
+        yield from _atoms_with_polarity(cond.antecedent, not positive)
+        yield from _atoms_with_polarity(cond.consequent, positive)
+    elif isinstance(cond, (Exists, ForAll)):
+        yield from _atoms_with_polarity(cond.body, positive)
+
+
+def stratify(domain: Domain) -> dict[str, int]:
+    """Stratum of each derived predicate: a negated dependency must sit in a lower stratum."""
+    derived = domain.derived_predicates
+    deps: dict[str, set[tuple[str, bool]]] = defaultdict(set)
+    for axiom in domain.axioms:
+        for predicate, positive in _atoms_with_polarity(axiom.condition):
+            if predicate in derived:
+                deps[axiom.name].add((predicate, positive))
+    strata = {name: 0 for name in derived}
+    for _ in range(len(derived) + 1):
+        changed = False
+        for name in derived:
+            for dep, positive in deps[name]:
+                need = strata[dep] + (0 if positive else 1)
+                if need > strata[name]:
+                    strata[name] = need
+                    changed = True
+        if not changed:
+            return strata
+    raise PDDLSemanticError(f"derived predicates of domain {domain.name!r} are not "
+                            "stratifiable: some depend negatively on themselves through a cycle")
+
+
+# --------------------------------------------------------------------------- effects
+
+
+@dataclass(frozen=True, slots=True)
+class _EffectEntry:
+    variables: tuple[TypedName, ...]
+    condition: Condition  # NNF
+    atom: Atom
+    add: bool
+
+
+def _flatten_effect(effect: Effect, variables: tuple[TypedName, ...], conditions: tuple,
+                    out: list[_EffectEntry], costs: list) -> None:
+    if isinstance(effect, AndEffect):
+        for part in effect.effects:
+            _flatten_effect(part, variables, conditions, out, costs)
+    elif isinstance(effect, (Add, Delete)):
+        cond: Condition = to_nnf(And(conditions)) if conditions else Truth()
+        out.append(_EffectEntry(variables, cond, effect.atom, isinstance(effect, Add)))
+    elif isinstance(effect, When):
+        _flatten_effect(effect.effect, variables, conditions + (effect.condition,), out, costs)
+    elif isinstance(effect, ForAllEffect):
+        _flatten_effect(effect.effect, variables + effect.variables, conditions, out, costs)
+    elif isinstance(effect, IncreaseCost):
+        if variables or conditions:
+            raise GroundingError("conditional or quantified action costs are not supported")
+        costs.append(effect.amount)
+    else:
+        raise TypeError(f"not an effect: {effect!r}")
+
+
+@dataclass(slots=True)
+class _Schema:
+    """An action or axiom prepared for grounding."""
+
+    name: str
+    parameters: tuple[TypedName, ...]
+    precondition: Condition  # NNF
+    join: tuple[Atom, ...]  # positive atoms of the top-level conjunction, in join order
+    free: tuple[TypedName, ...]  # parameters no join atom binds
+    effects: tuple[_EffectEntry, ...] = ()
+    costs: tuple = ()
+    is_axiom: bool = False
+
+
+def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Atom, ...]:
+    """Greedy join order: next the atom sharing the most variables already bound."""
+    params = {p.name for p in parameters}
+    remaining = [a for a in atoms if all(t in params or not t.startswith("?") for t in a.args)]
+    bound: set[str] = set()
+    ordered: list[Atom] = []
+    while remaining:
+        best = max(remaining, key=lambda a: (sum(t in bound for t in a.args) -
+                                             0.5 * sum(t not in bound for t in a.args
+                                                       if t.startswith("?"))))
+        remaining.remove(best)
+        ordered.append(best)
+        bound.update(t for t in best.args if t.startswith("?"))
+    return tuple(ordered)
+
+
+def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Condition,
+                 effect: Effect | None, is_axiom: bool) -> _Schema:
+    nnf = to_nnf(precondition)
+    join_atoms = list(dict.fromkeys(c for c in _conjuncts(nnf) if isinstance(c, Atom)))
+    join = _order_join(join_atoms, parameters)
+    covered = {t for atom in join for t in atom.args}
+    free = tuple(p for p in parameters if p.name not in covered)
+    entries: list[_EffectEntry] = []
+    costs: list = []
+    if effect is not None:
+        _flatten_effect(effect, (), (), entries, costs)
+    return _Schema(name, parameters, nnf, join, free, tuple(entries), tuple(costs), is_axiom)
+
+
+# --------------------------------------------------------------------------- the grounder
+
+
+class _Grounder:
+    def __init__(self, domain: Domain, problem: Problem) -> None:
+        self.domain = domain
+        self.problem = problem
+        self.parents = domain.supertypes()
+        self.objects: dict[str, tuple[str, ...]] = {}
+        for obj in domain.constants + problem.objects:
+            self.objects.setdefault(obj.name, obj.types)
+        self._by_type: dict[tuple[str, ...], tuple[str, ...]] = {}
+        self._by_type_set: dict[tuple[str, ...], frozenset[str]] = {}
+        self.derived = domain.derived_predicates
+        changed: set[str] = set()
+        for action in domain.actions:
+            entries: list[_EffectEntry] = []
+            _flatten_effect(action.effect, (), (), entries, [])
+            changed.update(e.atom.predicate for e in entries)
+        self.fluent = changed
+        self.static_true: set[Key] = set()
+        self.init_fluent: set[Key] = set()
+        for atom in problem.init:
+            key = (atom.predicate, atom.args)
+            if atom.predicate in changed:
+                self.init_fluent.add(key)
+            else:
+                self.static_true.add(key)
+        self.reached: set[Key] = set(self.static_true) | self.init_fluent
+        self.by_predicate: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+        for predicate, args in self.reached:
+            self.by_predicate[predicate].append(args)
+        self.schemas = [
+            _make_schema(a.name, a.parameters, a.precondition, a.effect, False)
+            for a in domain.actions
+        ] + [
+            _make_schema(x.name, x.parameters, x.condition, None, True) for x in domain.axioms
+        ]
+        self.numeric = dict(problem.init_numeric)
+
+    # types --------------------------------------------------------------------------------
+    def _is_subtype(self, sub: str, sup: str) -> bool:
+        current: str | None = sub
+        while current is not None:
+            if current == sup:
+                return True
+            current = self.parents.get(current)
+        return False
+
+    def objects_of(self, types: tuple[str, ...]) -> tuple[str, ...]:
+        result = self._by_type.get(types)
+        if result is None:
+            result = tuple(sorted(
+                name for name, own in self.objects.items()
+                if any(self._is_subtype(o, t) for o in own for t in types)))
+            self._by_type[types] = result
+            self._by_type_set[types] = frozenset(result)
+        return result
+
+    def has_type(self, obj: str, types: tuple[str, ...]) -> bool:
+        if types == (OBJECT,):
+            return obj in self.objects
+        if types not in self._by_type_set:
+            self.objects_of(types)
+        return obj in self._by_type_set[types]
+
+    # bindings -----------------------------------------------------------------------------
+    def bindings(self, schema: _Schema) -> Iterator[dict[str, str]]:
+        types = {p.name: p.types for p in schema.parameters}
+        join = schema.join
+        reached = self.reached
+        by_predicate = self.by_predicate
+
+        def extend(index: int, binding: dict[str, str]) -> Iterator[dict[str, str]]:
+            if index == len(join):
+                yield binding
+                return
+            atom = join[index]
+            args = atom.args
+            if all(not t.startswith("?") or t in binding for t in args):
+                if (atom.predicate, tuple(binding.get(t, t) for t in args)) in reached:
+                    yield from extend(index + 1, binding)
+                return
+            for candidate in by_predicate.get(atom.predicate, ()):
+                new = binding
+                ok = True
+                for term, value in zip(args, candidate):
+                    if term.startswith("?"):
+                        bound = new.get(term)
+                        if bound is None:
+                            if not self.has_type(value, types[term]):
+                                ok = False
+                                break
+                            if new is binding:
+                                new = dict(binding)
+                            new[term] = value
+                        elif bound != value:
+                            ok = False
+                            break
+                    elif term != value:
+                        ok = False
+                        break
+                if ok:
+                    yield from extend(index + 1, new)
+
+        free = schema.free
+        for binding in extend(0, {}):
+            if not free:
+                yield binding
+                continue
+            domains = [self.objects_of(p.types) for p in free]
+            for values in itertools.product(*domains):
+                full = dict(binding)
+                full.update(zip((p.name for p in free), values))
+                yield full
+
+    def _quantified(self, variables: tuple[TypedName, ...],
+                    binding: dict[str, str]) -> Iterator[dict[str, str]]:
+        domains = [self.objects_of(v.types) for v in variables]
+        for values in itertools.product(*domains):
+            inner = dict(binding)
+            inner.update(zip((v.name for v in variables), values))
+            yield inner
+
+    # relaxed truth ------------------------------------------------------------------------
+    def holds(self, cond: Condition, binding: dict[str, str]) -> bool:
+        """Truth under the relaxation (negative fluent literals assumed satisfiable)."""
+        kind = type(cond)
+        if kind is Atom:
+            return (cond.predicate, tuple(binding.get(t, t) for t in cond.args)) in self.reached
+        if kind is Not:
+            inner = cond.operand
+            if type(inner) is Equal:
+                return binding.get(inner.left, inner.left) != binding.get(inner.right,
+                                                                          inner.right)
+            if inner.predicate in self.fluent or inner.predicate in self.derived:
+                return True
+            return (inner.predicate,
+                    tuple(binding.get(t, t) for t in inner.args)) not in self.static_true
+        if kind is And:
+            return all(self.holds(c, binding) for c in cond.operands)
+        if kind is Or:
+            return any(self.holds(c, binding) for c in cond.operands)
+        if kind is Equal:
+            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
+        if kind is Truth:
+            return True
+        if kind is Falsity:
+            return False
+        if kind is Exists:
+            return any(self.holds(cond.body, b) for b in self._quantified(cond.variables, binding))
+        if kind is ForAll:
+            return all(self.holds(cond.body, b) for b in self._quantified(cond.variables, binding))
+        raise TypeError(f"not an NNF condition: {cond!r}")
+
+    # ground formulas ----------------------------------------------------------------------
+    def instantiate(self, cond: Condition, binding: dict[str, str]) -> Formula:
+        """The ground formula, simplified with static facts and reachability."""
+        kind = type(cond)
+        if kind is Atom or kind is Not and type(cond.operand) is Atom:
+            positive = kind is Atom
+            atom = cond if positive else cond.operand
+            key = (atom.predicate, tuple(binding.get(t, t) for t in atom.args))
+            if atom.predicate not in self.fluent and atom.predicate not in self.derived:
+                return (key in self.static_true) == positive
+            if key not in self.reached:
+                return not positive
+            return ("lit", key, positive)
+        if kind is Not:  # negated equality
+            inner = cond.operand
+            return binding.get(inner.left, inner.left) != binding.get(inner.right, inner.right)
+        if kind is Equal:
+            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
+        if kind is Truth:
+            return True
+        if kind is Falsity:
+            return False
+        if kind is And:
+            return _conjoin(self.instantiate(c, binding) for c in cond.operands)
+        if kind is Or:
+            return _disjoin(self.instantiate(c, binding) for c in cond.operands)
+        if kind is ForAll:
+            return _conjoin(self.instantiate(cond.body, b)
+                            for b in self._quantified(cond.variables, binding))
+        if kind is Exists:
+            return _disjoin(self.instantiate(cond.body, b)
+                            for b in self._quantified(cond.variables, binding))
+        raise TypeError(f"not an NNF condition: {cond!r}")
+
+    # pass 2: relaxed reachability -----------------------------------------------------------
+    def relax(self) -> tuple[dict[int, dict[tuple[str, ...], dict[str, str]]], int, int]:
+        accepted: dict[int, dict[tuple[str, ...], dict[str, str]]] = defaultdict(dict)
+        pending: list[tuple[_EffectEntry, dict[str, str]]] = []
+        rounds = 0
+        candidates = 0
+        changed = True
+        while changed:
+            changed = False
+            rounds += 1
+            new_atoms: list[Key] = []
+            for index, schema in enumerate(self.schemas):
+                done = accepted[index]
+                for binding in self.bindings(schema):
+                    args = tuple(binding[p.name] for p in schema.parameters)
+                    if args in done:
+                        continue
+                    candidates += 1
+                    if not self.holds(schema.precondition, binding):
+                        continue
+                    done[args] = binding
+                    if schema.is_axiom:
+                        new_atoms.append((schema.name, args))
+                        continue
+                    for entry in schema.effects:
+                        if entry.add:
+                            pending.append((entry, binding))
+            still_pending: list[tuple[_EffectEntry, dict[str, str]]] = []
+            for entry, binding in pending:
+                fired_all = True
+                for inner in self._quantified(entry.variables, binding):
+                    if self.holds(entry.condition, inner):
+                        new_atoms.append((entry.atom.predicate,
+                                          tuple(inner.get(t, t) for t in entry.atom.args)))
+                    else:
+                        fired_all = False
+                if not fired_all:
+                    still_pending.append((entry, binding))
+            pending = still_pending
+            for key in new_atoms:
+                if key not in self.reached:
+                    self.reached.add(key)
+                    self.by_predicate[key[0]].append(key[1])
+                    changed = True
+        return accepted, rounds, candidates
+
+    def cost(self, schema: _Schema, binding: dict[str, str]) -> float:
+        if not self.problem.uses_action_costs:
+            return 1.0
+        total = 0.0
+        for amount in schema.costs:
+            if isinstance(amount, FunctionTerm):
+                term = FunctionTerm(amount.name, tuple(binding.get(t, t) for t in amount.args))
+                if term not in self.numeric:
+                    raise GroundingError(
+                        f"action {schema.name} {' '.join(binding.values())}: cost "
+                        f"({term.name} {' '.join(term.args)}) has no value in :init")
+                total += self.numeric[term]
+            else:
+                total += float(amount)
+        return total
+
+
+def _conjoin(children) -> Formula:
+    parts: list = []
+    for child in children:
+        if child is False:
+            return False
+        if child is True:
+            continue
+        if child[0] == "and":
+            parts.extend(child[1])
+        else:
+            parts.append(child)
+    if not parts:
+        return True
+    parts = list(dict.fromkeys(parts))
+    return parts[0] if len(parts) == 1 else ("and", tuple(parts))
+
+
+def _disjoin(children) -> Formula:
+    parts: list = []
+    for child in children:
+        if child is True:
+            return True
+        if child is False:
+            continue
+        if child[0] == "or":
+            parts.extend(child[1])
+        else:
+            parts.append(child)
+    if not parts:
+        return False
+    parts = list(dict.fromkeys(parts))
+    return parts[0] if len(parts) == 1 else ("or", tuple(parts))
+
+
+# --------------------------------------------------------------------------- compilation
+
+
+_Literals = tuple[tuple[Key, ...], tuple[Key, ...]]  # (positive, negative)
+
+
+class _Compiler:
+    """Turns ground formulas into literal conjunctions, adding auxiliary axioms for ``or``."""
+
+    def __init__(self) -> None:
+        self.aux: dict[Formula, Key] = {}
+        self.rules: list[tuple[Key, tuple[Key, ...], tuple[Key, ...]]] = []
+
+    def literals(self, formula: Formula) -> _Literals:
+        """``formula`` must not be the constant False (the caller drops such parts)."""
+        if formula is True:
+            return (), ()
+        pos: list[Key] = []
+        neg: list[Key] = []
+        for part in (formula[1] if formula[0] == "and" else (formula,)):  # type: ignore[index]
+            if part[0] == "lit":
+                (pos if part[2] else neg).append(part[1])
+            else:  # a disjunction
+                pos.append(self.disjunction(part))
+        return tuple(dict.fromkeys(pos)), tuple(dict.fromkeys(neg))
+
+    def disjunction(self, formula: Formula) -> Key:
+        key = self.aux.get(formula)
+        if key is None:
+            key = (f"{AUX_PREFIX}{len(self.aux)}", ())
+            self.aux[formula] = key
+            for part in formula[1]:  # type: ignore[index]
+                pos, neg = self.literals(part)
+                self.rules.append((key, pos, neg))
+        return key
+
+    def rule(self, head: Key, formula: Formula) -> None:
+        """Axiom rules for ``head :- formula`` (a top-level disjunction gives one rule each)."""
+        if formula is False:
+            return
+        parts = formula[1] if formula is not True and formula[0] == "or" else (formula,)
+        for part in parts:
+            pos, neg = self.literals(part)
+            self.rules.append((head, pos, neg))
+
+
+# --------------------------------------------------------------------------- the pass
+
+
+def ground(domain: Domain, problem: Problem) -> GroundTask:
+    """Ground ``problem`` of ``domain`` into a :class:`GroundTask`."""
+    start = time.perf_counter()
+    strata = stratify(domain)
+    grounder = _Grounder(domain, problem)
+    accepted, rounds, candidates = grounder.relax()
+    compiler = _Compiler()
+
+    raw_actions: list[tuple] = []
+    for index, schema in enumerate(grounder.schemas):
+        for args, binding in sorted(accepted[index].items()):
+            formula = grounder.instantiate(schema.precondition, binding)
+            if formula is False:
+                continue
+            if schema.is_axiom:
+                compiler.rule((schema.name, args), formula)
+                continue
+            pre = compiler.literals(formula)
+            unconditional_add: list[Key] = []
+            unconditional_del: list[Key] = []
+            conditional: dict[_Literals, tuple[list[Key], list[Key]]] = {}
+            for entry in schema.effects:
+                for inner in grounder._quantified(entry.variables, binding):
+                    key = (entry.atom.predicate, tuple(inner.get(t, t) for t in entry.atom.args))
+                    if not entry.add and key not in grounder.reached:
+                        continue  # deleting an atom that is never true changes nothing
+                    condition = grounder.instantiate(entry.condition, inner)
+                    if condition is False:
+                        continue
+                    if condition is True:
+                        (unconditional_add if entry.add else unconditional_del).append(key)
+                    else:
+                        lits = compiler.literals(condition)
+                        adds, dels = conditional.setdefault(lits, ([], []))
+                        (adds if entry.add else dels).append(key)
+            raw_actions.append((schema.name, args, pre, unconditional_add, unconditional_del,
+                                conditional, grounder.cost(schema, binding)))
+
+    goal = grounder.instantiate(to_nnf(problem.goal), {})
+    if goal is False:
+        goal_literals: _Literals = ((compiler.disjunction(("or", ())),), ())
+    else:
+        goal_literals = compiler.literals(goal)
+
+    task = _build_task(domain, problem, grounder, raw_actions, compiler, goal_literals, strata)
+    stats = GroundingStats(
+        reachable_atoms=len(grounder.reached),
+        candidate_actions=candidates,
+        relaxation_rounds=rounds,
+        static_atoms=len(grounder.static_true),
+        constant_atoms=len(task.static_atoms) - len(grounder.static_true),
+        aux_facts=len(compiler.aux),
+        time_s=time.perf_counter() - start,
+    )
+    object.__setattr__(task, "stats", stats)
+    return task
+
+
+def _build_task(domain: Domain, problem: Problem, grounder: _Grounder, raw_actions: list,
+                compiler: _Compiler, goal: _Literals, strata: dict[str, int]) -> GroundTask:
+    # fluent atoms that are true initially and never deleted are constant: prune them
+    deleted: set[Key] = set()
+    for _, _, _, _, dels, conditional, _ in raw_actions:
+        deleted.update(dels)
+        for _, cdels in conditional.values():
+            deleted.update(cdels)
+    constant = {k for k in grounder.init_fluent if k not in deleted}
+
+    def keep(literals: _Literals) -> _Literals | None:
+        pos, neg = literals
+        if any(k in constant for k in neg):
+            return None
+        return tuple(k for k in pos if k not in constant), neg
+
+    actions_raw = []
+    for name, args, pre, adds, dels, conditional, cost in raw_actions:
+        kept = keep(pre)
+        if kept is None:
+            continue
+        effects = []
+        for lits, (cadds, cdels) in conditional.items():
+            klits = keep(lits)
+            if klits is None:
+                continue
+            cadds = [k for k in cadds if k not in constant]
+            if not cadds and not cdels:
+                continue
+            effects.append((klits, cadds, cdels))
+        adds = [k for k in adds if k not in constant]
+        actions_raw.append((name, args, kept, adds, dels, effects, cost))
+    rules = []
+    for head, pos, neg in compiler.rules:
+        kept = keep((pos, neg))
+        if kept is not None:
+            rules.append((head, kept[0], kept[1]))
+    goal_kept = keep(goal)
+    if goal_kept is None:
+        goal_kept = ((compiler.disjunction(("or", ())),), ())
+
+    # index facts: basic facts first (sorted), then derived, then auxiliary
+    derived_keys = {head for head, _, _ in rules} | set(compiler.aux.values())
+    derived_keys |= {k for _, ps, ns in rules for k in ps + ns if k[0] in grounder.derived
+                     or k[0].startswith(AUX_PREFIX)}
+    referenced: set[Key] = set()
+    for _, _, (pos, neg), adds, dels, effects, _ in actions_raw:
+        referenced.update(pos, neg, adds, dels)
+        for (cpos, cneg), cadds, cdels in effects:
+            referenced.update(cpos, cneg, cadds, cdels)
+    for _, pos, neg in rules:
+        referenced.update(pos, neg)
+    referenced.update(goal_kept[0], goal_kept[1])
+    derived_keys |= {k for k in referenced if k[0] in grounder.derived or
+                     k[0].startswith(AUX_PREFIX)}
+    basic = sorted(k for k in referenced | (grounder.init_fluent - constant)
+                   if k not in derived_keys)
+    aux_order = {key: i for i, key in enumerate(compiler.aux.values())}
+    derived_sorted = sorted(k for k in derived_keys if not k[0].startswith(AUX_PREFIX)) + \
+        sorted((k for k in derived_keys if k[0].startswith(AUX_PREFIX)), key=aux_order.get)
+    keys = basic + derived_sorted
+    index = {key: i for i, key in enumerate(keys)}
+
+    def ids(items) -> tuple[int, ...]:
+        return tuple(sorted({index[k] for k in items}))
+
+    actions = tuple(
+        GroundAction(
+            name=name, args=args, pre_pos=ids(pos), pre_neg=ids(neg), add=ids(adds),
+            delete=ids(dels),
+            conditional=tuple(ConditionalEffect(ids(cp), ids(cn), ids(ca), ids(cd))
+                              for (cp, cn), ca, cd in effects),
+            cost=cost)
+        for name, args, (pos, neg), adds, dels, effects, cost in actions_raw)
+    axioms = tuple(GroundAxiom(index[head], ids(pos), ids(neg)) for head, pos, neg in rules)
+
+    # strata of ground derived facts: domain predicates from the lifted stratification,
+    # auxiliary facts from their bodies (after every fact they depend on)
+    fact_stratum: dict[int, int] = {index[k]: strata.get(k[0], 0) for k in derived_sorted}
+    changed = True
+    rounds = 0
+    while changed and rounds <= len(derived_sorted) + 1:
+        changed = False
+        rounds += 1
+        for axiom in axioms:
+            head = axiom.head
+            if not keys[head][0].startswith(AUX_PREFIX):
+                continue
+            need = max([fact_stratum[f] for f in axiom.body_pos if f in fact_stratum] +
+                       [fact_stratum[f] + 1 for f in axiom.body_neg if f in fact_stratum] + [0])
+            if need > fact_stratum[head]:
+                fact_stratum[head] = need
+                changed = True
+    layers: dict[int, list[int]] = defaultdict(list)
+    for i, axiom in enumerate(axioms):
+        layers[fact_stratum[axiom.head]].append(i)
+    axiom_layers = tuple(tuple(layers[s]) for s in sorted(layers))
+
+    facts = tuple(Atom(p, a) for p, a in keys)
+    static = frozenset(Atom(p, a) for p, a in grounder.static_true | constant)
+    return GroundTask(
+        domain_name=domain.name,
+        problem_name=problem.name,
+        facts=facts,
+        derived=frozenset(index[k] for k in derived_sorted),
+        init=frozenset(index[k] for k in grounder.init_fluent - constant),
+        goal_pos=ids(goal_kept[0]),
+        goal_neg=ids(goal_kept[1]),
+        actions=actions,
+        axioms=axioms,
+        axiom_layers=axiom_layers,
+        static_atoms=static,
+        objects=domain.constants + tuple(o for o in problem.objects
+                                         if o.name not in {c.name for c in domain.constants}),
+        uses_costs=problem.uses_action_costs,
+        fact_index={atom: i for i, atom in enumerate(facts)},
+    )
