@@ -12,12 +12,12 @@ from .model import (
 )
 from .parser import load_domain, load_problem, parse_domain, parse_problem
 from .task import GroundAction, GroundTask
-from .validate import PlanStep, ValidationResult, read_plan, validate_plan
+from .validate import PlanStep, Simulator, ValidationResult, read_plan, validate_plan
 from .writer import domain_to_pddl, problem_to_pddl
 
 __all__ = [
     "Action", "Atom", "Axiom", "Domain", "GroundAction", "GroundTask", "PlanStep", "Predicate",
-    "Problem", "TypedName", "ValidationResult", "domain_to_pddl", "ground", "load_domain",
-    "load_problem", "parse_domain", "parse_problem", "problem_to_pddl", "read_plan",
-    "validate_plan",
+    "Problem", "Simulator", "TypedName", "ValidationResult", "domain_to_pddl", "ground",
+    "load_domain", "load_problem", "parse_domain", "parse_problem", "problem_to_pddl",
+    "read_plan", "validate_plan",
 ]

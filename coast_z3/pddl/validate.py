@@ -283,61 +283,107 @@ def _substitute(cond: Condition, binding: dict[str, str]) -> Condition:
     return cond
 
 
+class Simulator:
+    """Executes actions on the lifted semantics, one step at a time.
+
+    The validator is built on it; tests use it to compare the ground task's semantics with the
+    lifted ones state by state.
+    """
+
+    def __init__(self, domain: Domain, problem: Problem) -> None:
+        self.domain = domain
+        self.problem = problem
+        self._evaluator = _Evaluator(domain, problem)
+        self._actions: dict[str, Action] = {a.name: a for a in domain.actions}
+        self.state: frozenset[Atom] = frozenset(problem.init)
+        self.cost = 0.0
+
+    @property
+    def objects(self) -> dict[str, tuple[str, ...]]:
+        return self._evaluator.objects
+
+    def objects_of(self, types: Sequence[str]) -> list[str]:
+        return self._evaluator.objects_of(types)
+
+    def derived_atoms(self) -> frozenset[Atom]:
+        """The derived atoms true in the current state."""
+        self._evaluator.set_state(self.state)
+        return frozenset(self._evaluator.derived())
+
+    def _bind(self, step: PlanStep) -> tuple[Action, dict[str, str]] | str:
+        action = self._actions.get(step.name)
+        if action is None:
+            return (f"unknown action {step.name!r}; the domain has "
+                    f"{', '.join(sorted(self._actions)) or 'no actions'}")
+        if len(step.args) != len(action.parameters):
+            return (f"action {action.name!r} takes {len(action.parameters)} argument(s), "
+                    f"got {len(step.args)}")
+        binding: dict[str, str] = {}
+        for param, value in zip(action.parameters, step.args):
+            if value not in self.objects:
+                return f"unknown object {value!r}"
+            if not self._evaluator.is_instance(value, param.types):
+                return (f"argument {value!r} for {param.name} must be of type "
+                        f"{'/'.join(param.types)}, but is of type "
+                        f"{'/'.join(self.objects[value])}")
+            binding[param.name] = value
+        return action, binding
+
+    def why_not(self, step) -> str | None:
+        """None when ``step`` is applicable now, else the reason in plain words."""
+        bound = self._bind(_as_step(step))
+        if isinstance(bound, str):
+            return bound
+        action, binding = bound
+        self._evaluator.set_state(self.state)
+        if not self._evaluator.truth(action.precondition, binding):
+            return "precondition not satisfied: " + self._evaluator.explain(
+                action.precondition, binding)
+        return None
+
+    def apply(self, step) -> str | None:
+        """Apply ``step`` if applicable; returns the reason it is not, else None."""
+        step = _as_step(step)
+        reason = self.why_not(step)
+        if reason is not None:
+            return reason
+        action, binding = self._bind(step)  # type: ignore[misc]
+        adds: set[Atom] = set()
+        deletes: set[Atom] = set()
+        try:
+            cost = self._evaluator.effects(action.effect, binding, adds, deletes)
+        except KeyError as error:
+            term = error.args[0]
+            return f"cost ({term.name} {' '.join(term.args)}) has no value in :init"
+        self.cost += cost if self._evaluator.uses_costs else 1.0
+        self.state = (self.state - deletes) | adds
+        return None
+
+    def goal_failure(self) -> str | None:
+        """None when the goal holds in the current state, else why not."""
+        self._evaluator.set_state(self.state)
+        if self._evaluator.truth(self.problem.goal, {}):
+            return None
+        return self._evaluator.explain(self.problem.goal, {})
+
+
 def validate_plan(domain: Domain, problem: Problem, plan: Iterable) -> ValidationResult:
     """Execute ``plan`` from the initial state and check every precondition and the goal.
 
     ``plan`` holds :class:`PlanStep` objects, ``(name, args)`` pairs, or anything with ``name``
     and ``args`` attributes (for example a :class:`GroundAction`).
     """
-    evaluator = _Evaluator(domain, problem)
-    actions: dict[str, Action] = {a.name: a for a in domain.actions}
-    state = frozenset(problem.init)
-    total = 0.0
+    simulator = Simulator(domain, problem)
     steps = [_as_step(step) for step in plan]
     for number, step in enumerate(steps, start=1):
-        where = f"step {number} {step}"
-        if step.line is not None:
-            where += f" (line {step.line})"
-
-        def failure(message: str, where=where, number=number, total=total,
-                    state=state) -> ValidationResult:
-            return ValidationResult(False, f"{where}: {message}", number, number - 1, total,
-                                    state)
-
-        action = actions.get(step.name)
-        if action is None:
-            return failure(f"unknown action {step.name!r}; the domain has "
-                           f"{', '.join(sorted(actions)) or 'no actions'}")
-        if len(step.args) != len(action.parameters):
-            return failure(f"action {action.name!r} takes {len(action.parameters)} "
-                           f"argument(s), got {len(step.args)}")
-        binding: dict[str, str] = {}
-        for param, value in zip(action.parameters, step.args):
-            if value not in evaluator.objects:
-                return failure(f"unknown object {value!r}")
-            if not evaluator.is_instance(value, param.types):
-                own = "/".join(evaluator.objects[value])
-                wanted = "/".join(param.types)
-                return failure(f"argument {value!r} for {param.name} must be of type {wanted}, "
-                               f"but is of type {own}")
-            binding[param.name] = value
-        evaluator.set_state(state)
-        if not evaluator.truth(action.precondition, binding):
-            return failure("precondition not satisfied: "
-                           + evaluator.explain(action.precondition, binding))
-        adds: set[Atom] = set()
-        deletes: set[Atom] = set()
-        try:
-            cost = evaluator.effects(action.effect, binding, adds, deletes)
-        except KeyError as error:
-            term = error.args[0]
-            return failure(f"cost ({term.name} {' '.join(term.args)}) has no value in :init")
-        total += cost if evaluator.uses_costs else 1.0
-        state = (state - deletes) | adds
-    evaluator.set_state(state)
-    if not evaluator.truth(problem.goal, {}):
-        return ValidationResult(False, "goal not satisfied after the last step: "
-                                + evaluator.explain(problem.goal, {}), None, len(steps), total,
-                                state)
-    return ValidationResult(True, f"valid plan: {len(steps)} step(s), cost {total:g}", None,
-                            len(steps), total, state)
+        reason = simulator.apply(step)
+        if reason is not None:
+            where = f"step {number} {step}" + (f" (line {step.line})" if step.line else "")
+            return ValidationResult(False, f"{where}: {reason}", number, number - 1,
+                                    simulator.cost, simulator.state)
+    reason = simulator.goal_failure()
+    if reason is not None:
+        return ValidationResult(False, f"goal not satisfied after the last step: {reason}",
+                                None, len(steps), simulator.cost, simulator.state)
+    return ValidationResult(True, f"valid plan: {len(steps)} step(s), cost {simulator.cost:g}",
+                            None, len(steps), simulator.cost, simulator.state)

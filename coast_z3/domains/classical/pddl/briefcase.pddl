@@ -3,7 +3,7 @@
 ; derived predicate); a derived "done" predicate collects the goal. Moves cost the road length.
 (define (domain briefcase)
   (:requirements :typing :conditional-effects :derived-predicates :negative-preconditions
-                 :equality :action-costs)
+                 :equality :action-costs :existential-preconditions :universal-preconditions)
   (:types location item)
   (:predicates (case-at ?l - location) (at ?i - item ?l - location) (in ?i - item)
                (road ?a ?b - location) (connected ?a ?b - location)

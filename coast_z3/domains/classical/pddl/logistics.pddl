@@ -1,6 +1,6 @@
 ; Logistics: trucks move packages within a city, airplanes between airports. Typed hierarchy.
 (define (domain logistics)
-  (:requirements :strips :typing)
+  (:requirements :strips :typing :equality)
   (:types truck airplane - vehicle
           package vehicle - physobj
           airport - location

@@ -1,0 +1,29 @@
+"""Shared helpers: the bundled classical domains and small generated problems."""
+
+from __future__ import annotations
+
+import pytest
+
+from coast_z3.domains import classical
+from coast_z3.pddl import parse_domain, parse_problem
+
+# (domain, problem generator) pairs small enough for breadth-first search and brute force
+SMALL_CASES = {
+    "blocksworld-4": ("blocksworld", lambda seed: classical.blocksworld(4, seed)),
+    "gripper-2": ("gripper", lambda seed: classical.gripper(2, seed)),
+    "logistics-2-2": ("logistics", lambda seed: classical.logistics(2, 2, seed=seed)),
+    "briefcase-3-2": ("briefcase", lambda seed: classical.briefcase(3, 2, seed)),
+    "warehouse-3-3": ("warehouse", lambda seed: classical.warehouse(3, 3, seed=seed)),
+}
+
+
+def load_case(name: str, seed: int = 0):
+    domain_name, generator = SMALL_CASES[name]
+    domain = parse_domain(classical.domain_text(domain_name), f"{domain_name}.pddl")
+    problem = parse_problem(generator(seed), domain, f"{name}.pddl")
+    return domain, problem
+
+
+@pytest.fixture(params=sorted(SMALL_CASES))
+def small_case(request):
+    return load_case(request.param)

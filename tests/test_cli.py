@@ -1,0 +1,122 @@
+"""The command line contract: exit codes, one JSON object with --json, no tracebacks on bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from coast_z3.cli import main
+from coast_z3.domains import classical
+
+
+@pytest.fixture()
+def blocks(tmp_path):
+    problem = tmp_path / "p.pddl"
+    problem.write_text(classical.blocksworld(4, 1))
+    return classical.domain_path("blocksworld"), str(problem)
+
+
+def _json(capsys):
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if line.strip()]
+    assert len(lines) == 1, out
+    return json.loads(lines[0])
+
+
+def test_plan_json_contract(blocks, capsys):
+    assert main(["plan", *blocks, "--json"]) == 0
+    payload = _json(capsys)
+    assert set(payload) == {"status", "reason", "plan", "cost", "time_s", "stats"}
+    assert payload["status"] == "solved"
+    assert all(isinstance(step, list) and all(isinstance(x, str) for x in step)
+               for step in payload["plan"])
+    assert payload["cost"] == len(payload["plan"])
+    assert payload["stats"]["validated"] is True and payload["stats"]["planner"] == "bfs"
+
+
+def test_plan_text_output_validates(blocks, capsys, tmp_path):
+    assert main(["plan", *blocks]) == 0
+    out = capsys.readouterr().out
+    plan_file = tmp_path / "plan.txt"
+    plan_file.write_text(out)
+    assert main(["validate", *blocks, str(plan_file)]) == 0
+    assert "valid plan" in capsys.readouterr().out
+
+
+def test_unsolvable_exit_1(tmp_path, capsys):
+    from test_planners import UNSOLVABLE
+
+    (tmp_path / "d.pddl").write_text(UNSOLVABLE)
+    (tmp_path / "p.pddl").write_text("(define (problem x) (:domain u) (:goal (and (p) (q))))")
+    assert main(["plan", str(tmp_path / "d.pddl"), str(tmp_path / "p.pddl"), "--json"]) == 1
+    assert _json(capsys)["status"] == "unsolvable"
+
+
+def test_timeout_exit_1(tmp_path, capsys):
+    (tmp_path / "p.pddl").write_text(classical.blocksworld(14, 3))
+    code = main(["plan", classical.domain_path("blocksworld"), str(tmp_path / "p.pddl"),
+                 "--time-limit", "0.2", "--json"])
+    assert code == 1
+    assert _json(capsys)["status"] == "timeout"
+
+
+def test_bad_pddl_exit_2_without_traceback(tmp_path, capsys):
+    bad = tmp_path / "bad.pddl"
+    bad.write_text("(define (domain d)\n  (:predicates (p)\n")
+    assert main(["plan", str(bad), str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:2:3: unbalanced '('" in err and "Traceback" not in err
+    assert main(["plan", str(bad), str(bad), "--json"]) == 2
+    payload = _json(capsys)
+    assert payload["status"] == "error" and "bad.pddl:2:3" in payload["reason"]
+
+
+def test_validate_invalid_plan_exit_1(blocks, tmp_path, capsys):
+    plan = tmp_path / "plan.txt"
+    plan.write_text("(stack b1 b1)\n")
+    assert main(["validate", *blocks, str(plan), "--json"]) == 1
+    payload = _json(capsys)
+    assert payload["valid"] is False and payload["failed_step"] == 1
+    assert "precondition not satisfied" in payload["reason"]
+
+
+def test_validate_bad_plan_file_exit_2(blocks, tmp_path, capsys):
+    plan = tmp_path / "plan.txt"
+    plan.write_text("(stack b1 b1\n")
+    assert main(["validate", *blocks, str(plan)]) == 2
+    assert "plan.txt:1:1" in capsys.readouterr().err
+    assert main(["validate", *blocks, str(tmp_path / "missing.txt")]) == 2
+
+
+def test_unknown_planner_exit_2(blocks, capsys):
+    assert main(["plan", *blocks, "--planner", "nope"]) == 2
+    assert "unknown planner 'nope'" in capsys.readouterr().err
+
+
+def test_list_backends_json(capsys):
+    assert main(["list-backends", "--json"]) == 0
+    names = {row["name"] for row in _json(capsys)["backends"]}
+    assert "bfs" in names
+
+
+def test_demo(capsys):
+    assert main(["demo", "--json"]) == 0
+    assert _json(capsys)["status"] == "solved"
+
+
+def test_no_command_is_usage_error(capsys):
+    assert main([]) == 2
+
+
+def test_console_script_and_module_entry_point_load_little():
+    code = ("import sys; from coast_z3.cli import main; rc = main(['demo', '--json']); "
+            "heavy = sorted(m for m in ('numpy', 'pybullet', 'anthropic', 'openai', 'z3') "
+            "if m in sys.modules); print(heavy, file=sys.stderr); sys.exit(rc)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip().endswith("[]"), proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "coast_z3", "list-backends"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "bfs" in proc.stdout
