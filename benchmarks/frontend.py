@@ -52,10 +52,10 @@ def run(quick: bool) -> dict:
             domain_text = classical.domain_text(domain_name)
             domain = parse_domain(domain_text)
             problem = parse_problem(problem_text, domain)
-            parse_s = _best(lambda: parse_problem(problem_text, parse_domain(domain_text)),
+            parse_s = _best(lambda d=domain_text, p=problem_text: parse_problem(p, parse_domain(d)),
                             repeats)
             task = ground(domain, problem)
-            ground_s = _best(lambda: ground(domain, problem), repeats)
+            ground_s = _best(lambda d=domain, p=problem: ground(d, p), repeats)
             row = {"task": name, "parse_ms": parse_s * 1e3, "ground_ms": ground_s * 1e3,
                    "facts": task.num_facts, "actions": len(task.actions),
                    "axioms": len(task.axioms), "reference_parse_ms": None, "speedup": None}
@@ -64,8 +64,8 @@ def run(quick: bool) -> dict:
                 dpath.write_text(domain_text)
                 ppath.write_text(problem_text)
                 try:
-                    ref_s = _best(lambda: (reference.parse_domain(str(dpath)),
-                                           reference.parse_problem(str(ppath))), repeats)
+                    ref_s = _best(lambda d=str(dpath), p=str(ppath): (
+                        reference.parse_domain(d), reference.parse_problem(p)), repeats)
                     row["reference_parse_ms"] = ref_s * 1e3
                     row["speedup"] = ref_s / parse_s
                 except Exception as error:  # the reference rejects some valid IPC features
