@@ -23,7 +23,7 @@ from . import __version__
 from .errors import CoastZ3Error
 
 EXIT_OK, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-DEFAULT_PLANNER = "bfs"
+DEFAULT_PLANNER = "z3"
 log = logging.getLogger("coast_z3")
 
 
@@ -61,10 +61,13 @@ def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> 
     parsed = time.perf_counter()
     task = ground(domain, problem)
     grounded = time.perf_counter()
-    result = solve_task(args.planner, task, time_limit=args.time_limit, seed=args.seed)
+    options = {"encoding": args.encoding} if args.encoding else {}
+    result = solve_task(args.planner, task, time_limit=args.time_limit, seed=args.seed,
+                        **options)
     total = time.perf_counter() - start
     stats: dict[str, Any] = {
         "planner": args.planner,
+        **options,
         "parse_time_s": round(parsed - start, 6),
         "ground_time_s": round(grounded - parsed, 6),
         "facts": task.num_facts,
@@ -182,6 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--time-limit", type=float, default=None, metavar="S",
                        help="wall-clock limit for the planner in seconds")
         p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+        p.add_argument("--encoding", choices=("seq", "exists"), default=None,
+                       help="SAT encoding for the z3 and pysat planners (default exists)")
 
     p = sub.add_parser("plan", help="classical planning on PDDL files")
     p.add_argument("domain", help="domain PDDL file")

@@ -32,11 +32,11 @@ def test_plan_json_contract(blocks, capsys):
     assert all(isinstance(step, list) and all(isinstance(x, str) for x in step)
                for step in payload["plan"])
     assert payload["cost"] == len(payload["plan"])
-    assert payload["stats"]["validated"] is True and payload["stats"]["planner"] == "bfs"
+    assert payload["stats"]["validated"] is True and payload["stats"]["planner"] == "z3"
 
 
 def test_plan_text_output_validates(blocks, capsys, tmp_path):
-    assert main(["plan", *blocks]) == 0
+    assert main(["plan", *blocks, "--planner", "bfs"]) == 0
     out = capsys.readouterr().out
     plan_file = tmp_path / "plan.txt"
     plan_file.write_text(out)
@@ -56,7 +56,7 @@ def test_unsolvable_exit_1(tmp_path, capsys):
 def test_timeout_exit_1(tmp_path, capsys):
     (tmp_path / "p.pddl").write_text(classical.blocksworld(14, 3))
     code = main(["plan", classical.domain_path("blocksworld"), str(tmp_path / "p.pddl"),
-                 "--time-limit", "0.2", "--json"])
+                 "--planner", "bfs", "--time-limit", "0.2", "--json"])
     assert code == 1
     assert _json(capsys)["status"] == "timeout"
 
@@ -89,6 +89,22 @@ def test_validate_bad_plan_file_exit_2(blocks, tmp_path, capsys):
     assert main(["validate", *blocks, str(tmp_path / "missing.txt")]) == 2
 
 
+@pytest.mark.parametrize("planner", ["bfs", "z3", "pysat"])
+@pytest.mark.parametrize("encoding", [None, "seq", "exists"])
+def test_plan_backends_and_encodings(blocks, capsys, planner, encoding):
+    argv = ["plan", *blocks, "--planner", planner, "--json"]
+    if encoding:
+        argv += ["--encoding", encoding]
+    code = main(argv)
+    payload = _json(capsys)
+    if planner == "bfs" and encoding:
+        assert code == 2 and "does not take option(s) encoding" in payload["reason"]
+        return
+    assert code == 0 and payload["status"] == "solved" and payload["stats"]["validated"]
+    if encoding:
+        assert payload["stats"]["encoding"] == encoding
+
+
 def test_unknown_planner_exit_2(blocks, capsys):
     assert main(["plan", *blocks, "--planner", "nope"]) == 2
     assert "unknown planner 'nope'" in capsys.readouterr().err
@@ -111,7 +127,7 @@ def test_no_command_is_usage_error(capsys):
 
 def test_console_script_and_module_entry_point_load_little():
     code = ("import sys; from coast_z3.cli import main; rc = main(['demo', '--json']); "
-            "heavy = sorted(m for m in ('numpy', 'pybullet', 'anthropic', 'openai', 'z3') "
+            "heavy = sorted(m for m in ('numpy', 'pybullet', 'anthropic', 'openai', 'pysat') "
             "if m in sys.modules); print(heavy, file=sys.stderr); sys.exit(rc)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

@@ -26,6 +26,23 @@ register(BackendInfo(
                         "action-costs", OPTIMAL}),
 ))
 
+_SAT_FEATURES = frozenset({NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES})
+register(BackendInfo(
+    name="z3",
+    module="coast_z3.planners.sat.planner:z3_planner",
+    description="Z3 SMT planner: ∃-step (Madagascar) or sequential (SATPlan) encoding, "
+                "incremental horizon on one solver",
+    features=_SAT_FEATURES,
+    requires=("z3",),
+))
+register(BackendInfo(
+    name="pysat",
+    module="coast_z3.planners.sat.planner:pysat_planner",
+    description="the same encodings on CaDiCaL through python-sat (pure propositional)",
+    features=_SAT_FEATURES,
+    requires=("pysat",),
+))
+
 __all__ = [
     "BackendInfo", "PlanResult", "PlanStatus", "TaskPlanner", "backend_info", "backends",
     "create_planner", "register", "solve_task", "task_features",

@@ -119,7 +119,18 @@ def create_planner(name: str, **options: Any) -> TaskPlanner:
     module_name, _, factory_name = info.module.partition(":")
     module = importlib.import_module(module_name)
     factory: Callable[..., TaskPlanner] = getattr(module, factory_name)
-    return factory(**options)
+    import inspect
+
+    accepted = inspect.signature(factory).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in accepted.values()):
+        unknown = sorted(set(options) - set(accepted))
+        if unknown:
+            raise PlannerError(f"planner {name!r} does not take option(s) "
+                               f"{', '.join(unknown)}; it takes {', '.join(accepted) or 'none'}")
+    try:
+        return factory(**options)
+    except ValueError as error:  # a bad option value, e.g. an unknown encoding name
+        raise PlannerError(f"planner {name!r}: {error}") from None
 
 
 def task_features(task: GroundTask) -> frozenset[str]:

@@ -1,0 +1,1 @@
+"""SAT/SMT task planning: encodings of a ground task and incremental solver back ends."""

@@ -1,0 +1,502 @@
+"""Propositional encodings of a ground task over a growing horizon (SATPlan and ∃-step).
+
+Clauses are lists of non-zero integers (DIMACS literals), produced step by step so that a
+solver can be extended one transition at a time and keep what it learned. Two encodings:
+
+* ``seq``: at most one action per step (a ladder at-most-one constraint, linear size).
+* ``exists``: Rintanen's ∃-step semantics. Several actions may share a step if, in one fixed
+  order, no action disables a later one. The order comes from the *disabling graph* (a → b when
+  a can falsify a condition of b: delete a positive precondition, add a negative one, change a
+  fact an effect condition or a derived precondition reads). An action that disables another is
+  ordered after it; only within a strongly connected component do pairs need a clause, and
+  pairs whose preconditions are mutually exclusive need none.
+
+Both use explanatory frame axioms: a basic fact changes only if an action that changes it is
+taken (conditional effects get a *firing* variable each). Static facts are not variables at all
+(the grounder removed them). Derived facts are defined at every step by their axioms: Clark
+completion for facts outside positive cycles, and for a positive cycle an unrolling of its
+least fixpoint (one copy per member of the cycle), which keeps recursive rules sound. Derived
+facts that no basic fact influences are constants, computed once.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from ...pddl.task import GroundTask
+
+Clause = list[int]
+
+
+@dataclass(frozen=True, slots=True)
+class StepVariables:
+    """The variable numbers of one step: facts at ``t``, actions from ``t`` to ``t + 1``."""
+
+    facts: tuple[int, ...]  # per fact id; 0 for a constant fact (see constant_value)
+    actions: tuple[int, ...]  # per action index (empty for the last step)
+
+
+class _Vars:
+    def __init__(self) -> None:
+        self.count = 0
+
+    def new(self) -> int:
+        self.count += 1
+        return self.count
+
+    def block(self, n: int) -> list[int]:
+        start = self.count + 1
+        self.count += n
+        return list(range(start, start + n))
+
+
+def _sccs(nodes: Sequence[int], edges: dict[int, set[int]]) -> list[list[int]]:
+    """Tarjan's strongly connected components, iterative; returned in reverse topological order
+    (a component comes before every component that has an edge into it)."""
+    index: dict[int, int] = {}
+    low: dict[int, int] = {}
+    on_stack: set[int] = set()
+    stack: list[int] = []
+    result: list[list[int]] = []
+    counter = 0
+    for root in nodes:
+        if root in index:
+            continue
+        work = [(root, iter(edges.get(root, ())))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            advanced = False
+            for child in children:
+                if child not in index:
+                    index[child] = low[child] = counter
+                    counter += 1
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(edges.get(child, ()))))
+                    advanced = True
+                    break
+                if child in on_stack:
+                    low[node] = min(low[node], index[child])
+            if advanced:
+                continue
+            work.pop()
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+            if low[node] == index[node]:
+                component = []
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    component.append(member)
+                    if member == node:
+                        break
+                result.append(component)
+    return result
+
+
+class Encoding:
+    """Builds the clauses of a task step by step. One instance per (task, semantics)."""
+
+    def __init__(self, task: GroundTask, semantics: str = "exists",
+                 mutexes: Iterable[Sequence[int]] = ()) -> None:
+        if semantics not in ("seq", "exists"):
+            raise ValueError(f"unknown encoding {semantics!r}; use 'seq' or 'exists'")
+        self.task = task
+        self.semantics = semantics
+        self.vars = _Vars()
+        self.steps: list[StepVariables] = []
+        self.mutexes = [tuple(group) for group in mutexes if len(group) > 1]
+        self._analyse_axioms()
+        self._analyse_effects()
+        if semantics == "exists":
+            self._order, self._exclusions = self._exists_step_order()
+        else:
+            self._order, self._exclusions = list(range(len(task.actions))), []
+
+    # ----------------------------------------------------------------- analysis
+    def _analyse_axioms(self) -> None:
+        task = self.task
+        basic = [f for f in range(task.num_facts) if f not in task.derived]
+        self.basic = basic
+        rules: dict[int, list] = defaultdict(list)
+        for axiom in task.axioms:
+            rules[axiom.head].append(axiom)
+        self.rules = rules
+        # derived facts no basic fact can influence are constants: their initial value
+        influenced: set[int] = set()
+        changed = True
+        while changed:
+            changed = False
+            for axiom in task.axioms:
+                if axiom.head in influenced:
+                    continue
+                if any(f not in task.derived or f in influenced
+                       for f in axiom.body_pos + axiom.body_neg):
+                    influenced.add(axiom.head)
+                    changed = True
+        initial = task.initial_state()
+        self.constant_value = {f: (f in initial) for f in task.derived if f not in influenced}
+        # positive cycles among the remaining derived facts
+        derived = sorted(f for f in task.derived if f not in self.constant_value)
+        edges: dict[int, set[int]] = defaultdict(set)
+        for axiom in task.axioms:
+            if axiom.head in self.constant_value:
+                continue
+            # negative dependencies order the layers too; stratification keeps them off cycles
+            for f in axiom.body_pos + axiom.body_neg:
+                if f in task.derived and f not in self.constant_value:
+                    edges[axiom.head].add(f)
+        # dependencies first: Tarjan emits a component after everything it points to
+        self.derived_components = _sccs(derived, edges)
+        self.cyclic = {f for comp in self.derived_components for f in comp
+                       if len(comp) > 1 or f in edges.get(f, ())}
+        # basic facts each derived fact depends on (for the disabling graph)
+        support: dict[int, set[int]] = {}
+
+        def depends(fact: int, seen: set[int]) -> set[int]:
+            if fact in support:
+                return support[fact]
+            result: set[int] = set()
+            seen.add(fact)
+            for axiom in rules.get(fact, ()):
+                for f in axiom.body_pos + axiom.body_neg:
+                    if f not in task.derived:
+                        result.add(f)
+                    elif f not in seen:
+                        result |= depends(f, seen)
+            support[fact] = result
+            return result
+
+        self.support = {f: depends(f, set()) for f in derived}
+
+    def _analyse_effects(self) -> None:
+        task = self.task
+        adders: dict[int, list] = defaultdict(list)  # fact -> [(action, effect index or -1)]
+        deleters: dict[int, list] = defaultdict(list)
+        for a, action in enumerate(task.actions):
+            adds = set(action.add)
+            for f in action.add:
+                adders[f].append((a, -1))
+            for f in action.delete:
+                if f not in adds:
+                    deleters[f].append((a, -1))
+            for e, effect in enumerate(action.conditional):
+                for f in effect.add:
+                    if f not in adds:
+                        adders[f].append((a, e))
+                for f in effect.delete:
+                    if f not in adds:
+                        deleters[f].append((a, e))
+        self.adders, self.deleters = adders, deleters
+
+    def _conditions(self, a: int) -> tuple[set[int], set[int]]:
+        """Basic facts whose truth action ``a`` needs (positively, negatively) or reads."""
+        action = self.task.actions[a]
+        pos, neg = set(), set()
+        read: set[int] = set()
+        for f in action.pre_pos:
+            (read.update(self.support.get(f, ())) if f in self.task.derived else pos.add(f))
+        for f in action.pre_neg:
+            (read.update(self.support.get(f, ())) if f in self.task.derived else neg.add(f))
+        for effect in action.conditional:
+            for f in effect.cond_pos + effect.cond_neg:
+                if f in self.task.derived:
+                    read.update(self.support.get(f, ()))
+                else:
+                    read.add(f)
+        return pos | read, neg | read
+
+    def _exists_step_order(self) -> tuple[list[int], list[tuple[int, int]]]:
+        task = self.task
+        n = len(task.actions)
+        mutex_of: dict[int, set[int]] = defaultdict(set)
+        for gi, group in enumerate(self.mutexes):
+            for f in group:
+                mutex_of[f].add(gi)
+        needs_true: dict[int, list[int]] = defaultdict(list)  # fact -> actions reading it true
+        needs_false: dict[int, list[int]] = defaultdict(list)
+        for a in range(n):
+            pos, neg = self._conditions(a)
+            for f in pos:
+                needs_true[f].append(a)
+            for f in neg:
+                needs_false[f].append(a)
+        edges: dict[int, set[int]] = defaultdict(set)  # a -> b: a can disable b
+        for f, changers in self.deleters.items():
+            for a, _ in changers:
+                edges[a].update(b for b in needs_true.get(f, ()) if b != a)
+        for f, changers in self.adders.items():
+            for a, _ in changers:
+                edges[a].update(b for b in needs_false.get(f, ()) if b != a)
+        pre_pos = [set(task.actions[a].pre_pos) for a in range(n)]
+        pre_neg = [set(task.actions[a].pre_neg) for a in range(n)]
+        groups = [set().union(*(mutex_of.get(f, set()) for f in pre_pos[a])) if pre_pos[a]
+                  else set() for a in range(n)]
+
+        def exclusive(a: int, b: int) -> bool:
+            if pre_pos[a] & pre_neg[b] or pre_neg[a] & pre_pos[b]:
+                return True
+            common = groups[a] & groups[b]
+            for gi in common:  # two different members of one mutex group
+                group = self.mutexes[gi]
+                mine = pre_pos[a].intersection(group)
+                theirs = pre_pos[b].intersection(group)
+                if mine and theirs and mine != theirs:
+                    return True
+            return False
+
+        # Tarjan yields components dependencies-first: if a disables b, b's component comes
+        # first, which is the execution order we need (b must run before a).
+        order: list[int] = []
+        exclusions: list[tuple[int, int]] = []
+        for component in _sccs(list(range(n)), edges):
+            component.sort()
+            position = {a: i for i, a in enumerate(component)}
+            members = set(component)
+            for a in component:
+                for b in edges.get(a, ()):
+                    # a before b inside the component and a disables b: not both
+                    if b in members and position[a] < position[b] and not exclusive(a, b):
+                        exclusions.append((a, b))
+            order.extend(component)
+        return order, exclusions
+
+    # ----------------------------------------------------------------- clauses
+    def _fact_layer(self, clauses: list[Clause], basic_vars: dict[int, int]) -> tuple[int, ...]:
+        """Variables for every fact of one step: basic given, derived defined by axioms."""
+        task = self.task
+        facts = [0] * task.num_facts
+        for f, v in basic_vars.items():
+            facts[f] = v
+
+        def lit(f: int, positive: bool, current: dict[int, int] | None = None) -> int | bool:
+            if f in self.constant_value:
+                return self.constant_value[f] == positive
+            v = current[f] if current is not None and f in current else facts[f]
+            return v if positive else -v
+
+        def body(axiom, current=None) -> list[int] | None:
+            lits = []
+            for f, positive in [(f, True) for f in axiom.body_pos] + \
+                    [(f, False) for f in axiom.body_neg]:
+                value = lit(f, positive, current)
+                if value is False:
+                    return None
+                if value is not True:
+                    lits.append(value)
+            return lits
+
+        def define(head_var: int, bodies: list[list[int]]) -> None:
+            # head <-> OR of conjunctions
+            alternatives = []
+            for lits in bodies:
+                if not lits:
+                    clauses.append([head_var])
+                    return
+                if len(lits) == 1:
+                    alternatives.append(lits[0])
+                    clauses.append([-lits[0], head_var])
+                    continue
+                r = self.vars.new()
+                for x in lits:
+                    clauses.append([-r, x])
+                clauses.append([r] + [-x for x in lits])
+                clauses.append([-r, head_var])
+                alternatives.append(r)
+            clauses.append([-head_var] + alternatives)
+
+        for component in self.derived_components:
+            if not any(f in self.cyclic for f in component):
+                (f,) = component
+                v = self.vars.new()
+                facts[f] = v
+                bodies = [b for b in (body(x) for x in self.rules.get(f, ())) if b is not None]
+                define(v, bodies)
+                continue
+            # least fixpoint of a positive cycle, unrolled |component| times
+            previous: dict[int, int] = {}
+            for _ in range(len(component)):
+                current: dict[int, int] = {}
+                for f in component:
+                    current[f] = self.vars.new()
+                for f in component:
+                    bodies = []
+                    for axiom in self.rules.get(f, ()):
+                        lits = []
+                        ok = True
+                        for g in axiom.body_pos:
+                            if g in current:
+                                if not previous:
+                                    ok = False  # round 0: members are still false
+                                    break
+                                lits.append(previous[g])
+                                continue
+                            value = lit(g, True)
+                            if value is False:
+                                ok = False
+                                break
+                            if value is not True:
+                                lits.append(value)
+                        if not ok:
+                            continue
+                        for g in axiom.body_neg:
+                            value = lit(g, False)
+                            if value is False:
+                                ok = False
+                                break
+                            if value is not True:
+                                lits.append(value)
+                        if ok:
+                            bodies.append(lits)
+                    define(current[f], bodies)
+                previous = current
+            for f in component:
+                facts[f] = previous[f]
+        return tuple(facts)
+
+    def _lit(self, facts: Sequence[int], f: int, positive: bool) -> int | bool:
+        if f in self.constant_value:
+            return self.constant_value[f] == positive
+        return facts[f] if positive else -facts[f]
+
+    def _implies(self, clauses: list[Clause], premise: Sequence[int], facts: Sequence[int],
+                 pos: Iterable[int], neg: Iterable[int]) -> None:
+        """premise-conjunction -> each literal (skipping constants; false constants block)."""
+        for f, positive in [(f, True) for f in pos] + [(f, False) for f in neg]:
+            value = self._lit(facts, f, positive)
+            if value is True:
+                continue
+            clauses.append([-p for p in premise] + ([] if value is False else [value]))
+
+    def initial(self) -> list[Clause]:
+        """Clauses of step 0: the initial state."""
+        clauses: list[Clause] = []
+        basic_vars = {f: self.vars.new() for f in self.basic}
+        for f, v in basic_vars.items():
+            clauses.append([v] if f in self.task.init else [-v])
+        facts = self._fact_layer(clauses, basic_vars)
+        self.steps.append(StepVariables(facts, ()))
+        return clauses
+
+    def extend(self) -> list[Clause]:
+        """Clauses of one more transition: actions at the current last step, facts after it."""
+        task = self.task
+        t = len(self.steps) - 1
+        before = self.steps[t].facts
+        clauses: list[Clause] = []
+        actions = tuple(self.vars.block(len(task.actions)))
+        basic_vars = {f: self.vars.new() for f in self.basic}
+        after_list = list(before)
+        for f, v in basic_vars.items():
+            after_list[f] = v
+        firing: dict[tuple[int, int], int] = {}
+        for a, action in enumerate(task.actions):
+            av = actions[a]
+            self._implies(clauses, [av], before, action.pre_pos, action.pre_neg)
+            adds = set(action.add)
+            for f in action.add:
+                clauses.append([-av, basic_vars[f]])
+            for e in range(len(action.conditional)):
+                firing[(a, e)] = self.vars.new()
+
+            def rescuers(f: int, a: int = a, action=action) -> list[int]:
+                # PDDL: an add wins over a delete of the same fact by the same action
+                return [firing[(a, e)] for e, other in enumerate(action.conditional)
+                        if f in other.add]
+
+            for f in action.delete:
+                if f not in adds:
+                    clauses.append([-av, -basic_vars[f]] + rescuers(f))
+            for e, effect in enumerate(action.conditional):
+                fv = firing[(a, e)]
+                clauses.append([-fv, av])
+                condition = []
+                blocked = False
+                for f, positive in [(f, True) for f in effect.cond_pos] + \
+                        [(f, False) for f in effect.cond_neg]:
+                    value = self._lit(before, f, positive)
+                    if value is False:
+                        blocked = True
+                    elif value is not True:
+                        condition.append(value)
+                if blocked:
+                    clauses.append([-fv])
+                    continue
+                for x in condition:
+                    clauses.append([-fv, x])
+                clauses.append([fv, -av] + [-x for x in condition])
+                for f in effect.add:
+                    if f not in adds:
+                        clauses.append([-fv, basic_vars[f]])
+            for e, effect in enumerate(action.conditional):
+                for f in effect.delete:
+                    if f not in adds:
+                        clauses.append([-firing[(a, e)], -basic_vars[f]] + rescuers(f))
+
+        def changer(entry: tuple[int, int]) -> int:
+            a, e = entry
+            return actions[a] if e < 0 else firing[(a, e)]
+
+        for f, v in basic_vars.items():
+            previous = before[f]
+            clauses.append([previous, -v] + [changer(x) for x in self.adders.get(f, ())])
+            clauses.append([-previous, v] + [changer(x) for x in self.deleters.get(f, ())])
+        if self.semantics == "seq":
+            clauses.extend(_at_most_one(actions, self.vars))
+        else:
+            for a, b in self._exclusions:
+                clauses.append([-actions[a], -actions[b]])
+        facts = self._fact_layer(clauses, basic_vars)
+        self.steps[t] = StepVariables(before, actions)
+        self.steps.append(StepVariables(facts, ()))
+        for group in self.mutexes:  # invariants at the new step (redundant but strong)
+            lits = [facts[f] for f in group if facts[f]]
+            clauses.extend(_at_most_one(lits, self.vars))
+        return clauses
+
+    def goal(self, t: int) -> tuple[int, list[Clause]]:
+        """A literal that, assumed true, demands the goal at step ``t``, and its clauses."""
+        g = self.vars.new()
+        clauses: list[Clause] = []
+        self._implies(clauses, [g], self.steps[t].facts, self.task.goal_pos, self.task.goal_neg)
+        return g, clauses
+
+    @property
+    def horizon(self) -> int:
+        return len(self.steps) - 1
+
+    def decode(self, true_vars: set[int], horizon: int) -> list[int]:
+        """The plan (action indices) in a model: per step, the actions in ∃-step order."""
+        plan: list[int] = []
+        for t in range(horizon):
+            actions = self.steps[t].actions
+            plan.extend(a for a in self._order if actions[a] in true_vars)
+        return plan
+
+    def action_variables(self, horizon: int) -> list[int]:
+        return [v for t in range(horizon) for v in self.steps[t].actions]
+
+
+def _at_most_one(lits: Sequence[int], vars_: _Vars) -> list[Clause]:
+    """Sequential-counter (ladder) at-most-one: 3n clauses and n auxiliary variables."""
+    n = len(lits)
+    if n <= 1:
+        return []
+    if n <= 5:
+        return [[-lits[i], -lits[j]] for i in range(n) for j in range(i + 1, n)]
+    clauses: list[Clause] = []
+    s = vars_.block(n - 1)
+    clauses.append([-lits[0], s[0]])
+    for i in range(1, n - 1):
+        clauses.append([-lits[i], s[i]])
+        clauses.append([-s[i - 1], s[i]])
+        clauses.append([-lits[i], -s[i - 1]])
+    clauses.append([-lits[n - 1], -s[n - 2]])
+    return clauses

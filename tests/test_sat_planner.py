@@ -1,0 +1,159 @@
+"""The SAT/SMT planners: encodings, horizon schedules, recursive axioms, ∃-step linearisation."""
+
+import pytest
+from conftest import SMALL_CASES, load_case
+
+from coast_z3.errors import PlannerError
+from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
+from coast_z3.planners import PlanStatus, create_planner
+from coast_z3.planners.sat.encoding import Encoding, _at_most_one, _Vars
+from coast_z3.planners.sat.planner import horizons
+
+SOLVERS = ["z3", "pysat"]
+ENCODINGS = ["seq", "exists"]
+
+# A robot moves between rooms through doors that it opens; where it can go is a recursive
+# derived predicate over fluent facts. Rooms r2 and r3 are joined by an open door, but neither
+# is reachable from r1 until a door is opened: Clark completion alone would let (reach r2) and
+# (reach r3) support each other and "solve" the task with no action.
+DOORS = """(define (domain doors) (:requirements :adl :derived-predicates)
+  (:types room)
+  (:predicates (at ?r - room) (door ?a ?b - room) (open ?a ?b - room) (reach ?r - room)
+               (visited ?r - room))
+  (:derived (reach ?r - room) (at ?r))
+  (:derived (reach ?r - room) (exists (?s - room) (and (reach ?s) (open ?s ?r))))
+  (:action open-door :parameters (?a ?b - room)
+    :precondition (and (door ?a ?b) (at ?a) (not (open ?a ?b)))
+    :effect (and (open ?a ?b) (open ?b ?a)))
+  (:action go :parameters (?a ?b - room)
+    :precondition (and (at ?a) (reach ?b) (not (= ?a ?b)))
+    :effect (and (at ?b) (not (at ?a)) (visited ?b))))"""
+DOORS_PROBLEM = """(define (problem d1) (:domain doors) (:objects r1 r2 r3 r4 - room)
+  (:init (at r1) (door r1 r2) (door r2 r1) (door r2 r3) (door r3 r2) (open r2 r3) (open r3 r2)
+         (door r3 r4) (door r4 r3))
+  (:goal (and (visited r3) (reach r2))))"""
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("encoding", ENCODINGS)
+@pytest.mark.parametrize("case", sorted(SMALL_CASES))
+def test_plans_validate(solver, encoding, case):
+    domain, problem = load_case(case, seed=1)
+    planner = create_planner(solver, encoding=encoding)
+    result = planner.solve(ground(domain, problem))
+    assert result.status is PlanStatus.SOLVED, result.reason
+    assert validate_plan(domain, problem, result.plan).valid
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_recursive_derived_predicates_are_founded(solver, encoding):
+    domain = parse_domain(DOORS)
+    problem = parse_problem(DOORS_PROBLEM, domain)
+    task = ground(domain, problem)
+    result = create_planner(solver, encoding=encoding).solve(task)
+    assert result.status is PlanStatus.SOLVED
+    check = validate_plan(domain, problem, result.plan)
+    assert check.valid, check.message
+    assert [a.name for a in result.plan][0] == "open-door"
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_sequential_is_length_optimal_and_exists_is_shorter(solver):
+    domain, problem = load_case("gripper-2")
+    task = ground(domain, problem)
+    seq = create_planner(solver, encoding="seq").solve(task)
+    par = create_planner(solver, encoding="exists").solve(task)
+    bfs = create_planner("bfs").solve(task)
+    assert len(seq.plan) == len(bfs.plan) == seq.stats["horizon"]
+    assert par.stats["horizon"] < seq.stats["horizon"]
+
+
+@pytest.mark.parametrize("schedule", ["linear", "geometric"])
+def test_schedules_find_valid_plans(schedule):
+    domain, problem = load_case("logistics-2-2")
+    result = create_planner("z3", schedule=schedule).solve(ground(domain, problem))
+    assert validate_plan(domain, problem, result.plan).valid
+
+
+def test_horizon_schedules():
+    assert list(horizons("linear", 4)) == [0, 1, 2, 3, 4]
+    geometric = list(horizons("geometric", 20))
+    assert geometric[0] == 0 and geometric[-1] == 20
+    assert all(b > a for a, b in zip(geometric, geometric[1:]))
+    assert len(geometric) < 12
+    with pytest.raises(PlannerError, match="unknown horizon schedule"):
+        create_planner("z3", schedule="bogus")
+
+
+def test_unsolvable_within_horizon_and_unreachable_goal():
+    from test_planners import UNSOLVABLE
+
+    domain = parse_domain(UNSOLVABLE)
+    problem = parse_problem("(define (problem x) (:domain u) (:goal (and (p) (q))))", domain)
+    result = create_planner("z3", max_horizon=6).solve(ground(domain, problem))
+    assert result.status is PlanStatus.UNSOLVABLE_WITHIN_HORIZON
+    assert "horizon 6" in result.reason
+    problem = parse_problem("(define (problem y) (:domain u) (:goal (and (q) (not (r)))))",
+                            domain)
+    result = create_planner("pysat").solve(ground(domain, problem))
+    assert result.status is not PlanStatus.SOLVED
+
+
+def test_unreachable_goal_is_reported_at_once():
+    domain = parse_domain("""(define (domain u2) (:predicates (p) (q))
+      (:action a :parameters () :precondition () :effect (p)))""")
+    problem = parse_problem("(define (problem x) (:domain u2) (:goal (q)))", domain)
+    result = create_planner("z3").solve(ground(domain, problem))
+    assert result.status is PlanStatus.UNSOLVABLE and "relaxed" in result.reason
+
+
+def test_conditional_add_wins_over_delete():
+    text = """(define (domain cw) (:requirements :conditional-effects)
+      (:predicates (p) (q) (g))
+      (:action flip :parameters () :precondition ()
+        :effect (and (not (p)) (when (q) (p)) (g))))"""
+    domain = parse_domain(text)
+    problem = parse_problem("(define (problem x) (:domain cw) (:init (p) (q)) "
+                            "(:goal (and (g) (p))))", domain)
+    for solver in SOLVERS:
+        for encoding in ENCODINGS:
+            result = create_planner(solver, encoding=encoding).solve(ground(domain, problem))
+            assert result.status is PlanStatus.SOLVED and len(result.plan) == 1
+
+
+def test_exists_step_orders_disablers_after_the_disabled():
+    # a deletes what b needs: in one step b must come first
+    text = """(define (domain ord) (:predicates (p) (x) (y))
+      (:action a :parameters () :precondition () :effect (and (not (p)) (x)))
+      (:action b :parameters () :precondition (p) :effect (y)))"""
+    domain = parse_domain(text)
+    problem = parse_problem("(define (problem o) (:domain ord) (:init (p)) "
+                            "(:goal (and (x) (y))))", domain)
+    task = ground(domain, problem)
+    for solver in SOLVERS:
+        result = create_planner(solver, encoding="exists").solve(task)
+        assert result.stats["horizon"] == 1
+        assert [a.name for a in result.plan] == ["b", "a"]
+        assert validate_plan(domain, problem, result.plan).valid
+
+
+def test_ladder_at_most_one_is_exact():
+    from itertools import product
+
+    from pysat.solvers import Solver
+
+    for n in (2, 5, 6, 9):
+        vars_ = _Vars()
+        lits = vars_.block(n)
+        clauses = _at_most_one(lits, vars_)
+        for bits in product([0, 1], repeat=n):
+            with Solver(name="cadical195", bootstrap_with=clauses) as solver:
+                assumptions = [v if b else -v for v, b in zip(lits, bits)]
+                assert solver.solve(assumptions=assumptions) == (sum(bits) <= 1)
+
+
+def test_encoding_rejects_unknown_semantics():
+    domain, problem = load_case("gripper-2")
+    with pytest.raises(ValueError, match="unknown encoding"):
+        Encoding(ground(domain, problem), "forall")
