@@ -326,34 +326,14 @@ class Encoding:
                 current: dict[int, int] = {}
                 for f in component:
                     current[f] = self.vars.new()
+                members = set(component)
                 for f in component:
                     bodies = []
                     for axiom in self.rules.get(f, ()):
-                        lits = []
-                        ok = True
-                        for g in axiom.body_pos:
-                            if g in current:
-                                if not previous:
-                                    ok = False  # round 0: members are still false
-                                    break
-                                lits.append(previous[g])
-                                continue
-                            value = lit(g, True)
-                            if value is False:
-                                ok = False
-                                break
-                            if value is not True:
-                                lits.append(value)
-                        if not ok:
-                            continue
-                        for g in axiom.body_neg:
-                            value = lit(g, False)
-                            if value is False:
-                                ok = False
-                                break
-                            if value is not True:
-                                lits.append(value)
-                        if ok:
+                        if not previous and members.intersection(axiom.body_pos):
+                            continue  # round 0: the members are still false
+                        lits = body(axiom, previous)
+                        if lits is not None:
                             bodies.append(lits)
                     define(current[f], bodies)
                 previous = current
