@@ -22,7 +22,7 @@ POOL = ["(", ")", "-", "?x", ":action", ":parameters", "and", "or", "not", "eith
         "exists", "when", "=", "(=", "increase", "1e999", "nan", "object", ":derived", "(and)",
         ";", "\x00", "é", ":types", ":requirements", ":fluents"]
 
-settings.register_profile("fuzz", max_examples=250, deadline=None,
+settings.register_profile("fuzz", max_examples=250, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.too_slow])
 
 
