@@ -329,8 +329,8 @@ class Simulator:
             binding[param.name] = value
         return action, binding
 
-    def why_not(self, step) -> str | None:
-        """None when ``step`` is applicable now, else the reason in plain words."""
+    def _check(self, step) -> tuple[Action, dict[str, str]] | str:
+        """The bound action when ``step`` is applicable now, else the reason it is not."""
         bound = self._bind(_as_step(step))
         if isinstance(bound, str):
             return bound
@@ -339,15 +339,19 @@ class Simulator:
         if not self._evaluator.truth(action.precondition, binding):
             return "precondition not satisfied: " + self._evaluator.explain(
                 action.precondition, binding)
-        return None
+        return bound
+
+    def why_not(self, step) -> str | None:
+        """None when ``step`` is applicable now, else the reason in plain words."""
+        checked = self._check(step)
+        return checked if isinstance(checked, str) else None
 
     def apply(self, step) -> str | None:
         """Apply ``step`` if applicable; returns the reason it is not, else None."""
-        step = _as_step(step)
-        reason = self.why_not(step)
-        if reason is not None:
-            return reason
-        action, binding = self._bind(step)  # type: ignore[misc]
+        checked = self._check(step)
+        if isinstance(checked, str):
+            return checked
+        action, binding = checked
         adds: set[Atom] = set()
         deletes: set[Atom] = set()
         try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import importlib
+import inspect
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -119,8 +120,6 @@ def create_planner(name: str, **options: Any) -> TaskPlanner:
     module_name, _, factory_name = info.module.partition(":")
     module = importlib.import_module(module_name)
     factory: Callable[..., TaskPlanner] = getattr(module, factory_name)
-    import inspect
-
     accepted = inspect.signature(factory).parameters
     if not any(p.kind is p.VAR_KEYWORD for p in accepted.values()):
         unknown = sorted(set(options) - set(accepted))

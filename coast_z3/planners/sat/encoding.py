@@ -276,22 +276,8 @@ class Encoding:
         for f, v in basic_vars.items():
             facts[f] = v
 
-        def lit(f: int, positive: bool, current: dict[int, int] | None = None) -> int | bool:
-            if f in self.constant_value:
-                return self.constant_value[f] == positive
-            v = current[f] if current is not None and f in current else facts[f]
-            return v if positive else -v
-
         def body(axiom, current=None) -> list[int] | None:
-            lits = []
-            for f, positive in [(f, True) for f in axiom.body_pos] + \
-                    [(f, False) for f in axiom.body_neg]:
-                value = lit(f, positive, current)
-                if value is False:
-                    return None
-                if value is not True:
-                    lits.append(value)
-            return lits
+            return self._conjunction(facts, axiom.body_pos, axiom.body_neg, current)
 
         def define(head_var: int, bodies: list[list[int]]) -> None:
             # head <-> OR of conjunctions
@@ -341,10 +327,25 @@ class Encoding:
                 facts[f] = previous[f]
         return tuple(facts)
 
-    def _lit(self, facts: Sequence[int], f: int, positive: bool) -> int | bool:
+    def _lit(self, facts: Sequence[int], f: int, positive: bool,
+             override: dict[int, int] | None = None) -> int | bool:
+        """The literal of fact ``f``, or its truth value when it is a constant."""
         if f in self.constant_value:
             return self.constant_value[f] == positive
-        return facts[f] if positive else -facts[f]
+        v = override[f] if override and f in override else facts[f]
+        return v if positive else -v
+
+    def _conjunction(self, facts: Sequence[int], pos: Iterable[int], neg: Iterable[int],
+                     override: dict[int, int] | None = None) -> list[int] | None:
+        """The literals of a conjunction, without true constants; None if a constant is false."""
+        lits: list[int] = []
+        for f, positive in [(f, True) for f in pos] + [(f, False) for f in neg]:
+            value = self._lit(facts, f, positive, override)
+            if value is False:
+                return None
+            if value is not True:
+                lits.append(value)
+        return lits
 
     def _implies(self, clauses: list[Clause], premise: Sequence[int], facts: Sequence[int],
                  pos: Iterable[int], neg: Iterable[int]) -> None:
@@ -373,9 +374,6 @@ class Encoding:
         clauses: list[Clause] = []
         actions = tuple(self.vars.block(len(task.actions)))
         basic_vars = {f: self.vars.new() for f in self.basic}
-        after_list = list(before)
-        for f, v in basic_vars.items():
-            after_list[f] = v
         firing: dict[tuple[int, int], int] = {}
         for a, action in enumerate(task.actions):
             av = actions[a]
@@ -397,16 +395,8 @@ class Encoding:
             for e, effect in enumerate(action.conditional):
                 fv = firing[(a, e)]
                 clauses.append([-fv, av])
-                condition = []
-                blocked = False
-                for f, positive in [(f, True) for f in effect.cond_pos] + \
-                        [(f, False) for f in effect.cond_neg]:
-                    value = self._lit(before, f, positive)
-                    if value is False:
-                        blocked = True
-                    elif value is not True:
-                        condition.append(value)
-                if blocked:
+                condition = self._conjunction(before, effect.cond_pos, effect.cond_neg)
+                if condition is None:
                     clauses.append([-fv])
                     continue
                 for x in condition:
