@@ -157,3 +157,60 @@ def test_encoding_rejects_unknown_semantics():
     domain, problem = load_case("gripper-2")
     with pytest.raises(ValueError, match="unknown encoding"):
         Encoding(ground(domain, problem), "forall")
+
+
+def _random_state(task, rng, steps):
+    state = task.initial_state()
+    for _ in range(steps):
+        options = [a for a in task.actions if task.applicable(a, state)]
+        if not options:
+            break
+        state = task.apply(rng.choice(options), state)
+    return state
+
+
+@pytest.mark.parametrize("pair_factor", [0, 10**9], ids=["chains", "pairs"])
+@pytest.mark.parametrize("case", sorted(SMALL_CASES))
+def test_every_exists_step_is_executable_in_its_order(case, pair_factor, monkeypatch):
+    """Enumerate the one-step models from random reachable states: each set of parallel
+    actions, run one by one in the encoding's order, is applicable and reaches the model's
+    successor state."""
+    import random
+
+    from pysat.solvers import Solver
+
+    from coast_z3.pddl.invariants import mutex_groups
+
+    monkeypatch.setattr(Encoding, "pair_factor", pair_factor)
+    domain, problem = load_case(case, seed=2)
+    task = ground(domain, problem)
+    rng = random.Random(case)
+    multi_action_steps = 0
+    for trial in range(4):
+        state = _random_state(task, rng, trial * 3)
+        encoding = Encoding(task, "exists", mutex_groups(task))
+        facts0 = encoding.initial()
+        basic0 = {encoding.steps[0].facts[f] for f in encoding.basic}
+        clauses = [c for c in facts0 if not (len(c) == 1 and abs(c[0]) in basic0)]
+        clauses += [[encoding.steps[0].facts[f] if f in state else -encoding.steps[0].facts[f]]
+                    for f in encoding.basic]
+        clauses += encoding.extend()
+        actions = encoding.steps[0].actions
+        after = encoding.steps[1].facts
+        with Solver(name="cadical195", bootstrap_with=clauses) as solver:
+            for _ in range(60):
+                if not solver.solve():
+                    break
+                model = {lit for lit in solver.get_model() if lit > 0}
+                chosen = [a for a in encoding.decode(model, 1)]
+                current = state
+                for a in chosen:
+                    assert task.applicable(task.actions[a], current), (
+                        [str(task.actions[x]) for x in chosen], str(task.actions[a]))
+                    current = task.apply(task.actions[a], current)
+                assert {f for f in encoding.basic if after[f] in model} == {
+                    f for f in current if f not in task.derived}
+                multi_action_steps += len(chosen) > 1
+                solver.add_clause([-v for v in actions if v in model] +
+                                  [v for v in actions if v not in model])
+    assert multi_action_steps > 0 or case.startswith("blocksworld")  # one hand: sequential

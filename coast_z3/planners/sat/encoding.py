@@ -8,8 +8,9 @@ solver can be extended one transition at a time and keep what it learned. Two en
   order, no action disables a later one. The order comes from the *disabling graph* (a → b when
   a can falsify a condition of b: delete a positive precondition, add a negative one, change a
   fact an effect condition or a derived precondition reads). An action that disables another is
-  ordered after it; only within a strongly connected component do pairs need a clause, and
-  pairs whose preconditions are mutually exclusive need none.
+  ordered after it; only within a strongly connected component does interference need clauses:
+  a binary clause per pair when there are few (none for mutually exclusive preconditions),
+  else a linear-size chain per fact.
 
 Both use explanatory frame axioms: a basic fact changes only if an action that changes it is
 taken (conditional effects get a *firing* variable each). Static facts are not variables at all
@@ -104,6 +105,10 @@ def _sccs(nodes: Sequence[int], edges: dict[int, set[int]]) -> list[list[int]]:
 class Encoding:
     """Builds the clauses of a task step by step. One instance per (task, semantics)."""
 
+    #: ∃-step interference uses pair clauses while there are at most this many per member of
+    #: the chain it would otherwise build (tests set it to 0 or a huge value to force one kind)
+    pair_factor = 2
+
     def __init__(self, task: GroundTask, semantics: str = "exists",
                  mutexes: Iterable[Sequence[int]] = ()) -> None:
         if semantics not in ("seq", "exists"):
@@ -116,9 +121,9 @@ class Encoding:
         self._analyse_axioms()
         self._analyse_effects()
         if semantics == "exists":
-            self._order, self._exclusions = self._exists_step_order()
+            self._order, self._exclusions, self._chains = self._exists_step_order()
         else:
-            self._order, self._exclusions = list(range(len(task.actions))), []
+            self._order, self._exclusions, self._chains = list(range(len(task.actions))), [], []
 
     # ----------------------------------------------------------------- analysis
     def _analyse_axioms(self) -> None:
@@ -213,7 +218,18 @@ class Encoding:
                     read.add(f)
         return pos | read, neg | read
 
-    def _exists_step_order(self) -> tuple[list[int], list[tuple[int, int]]]:
+    def _exists_step_order(self) -> tuple[list[int], list[tuple[int, int]],
+                                          list[list[tuple[int, bool, bool]]]]:
+        """The ∃-step execution order and what keeps one step executable in that order.
+
+        For a fact ``f`` and one strongly connected component in its order, let E be the
+        members that can falsify the condition "f" (or "not f") and R those that need it. Any
+        taken E member must not precede a taken R member. When few pairs are involved they get
+        one binary clause each (skipping pairs whose preconditions are mutually exclusive);
+        otherwise a *chain* over the component's order expresses the same in linear size
+        (Rintanen, Heljanko and Niemelä 2006): ``chain_i`` means "some E member at or before
+        position i is taken", and every R member after it is then forbidden.
+        """
         task = self.task
         n = len(task.actions)
         mutex_of: dict[int, set[int]] = defaultdict(set)
@@ -229,12 +245,17 @@ class Encoding:
             for f in neg:
                 needs_false[f].append(a)
         edges: dict[int, set[int]] = defaultdict(set)  # a -> b: a can disable b
+        # (falsifiers, readers) per condition: "f true" and "f false"
+        conditions: list[tuple[list[int], list[int]]] = []
         for f, changers in self.deleters.items():
-            for a, _ in changers:
-                edges[a].update(b for b in needs_true.get(f, ()) if b != a)
+            falsifiers = sorted({a for a, _ in changers})
+            conditions.append((falsifiers, needs_true.get(f, [])))
         for f, changers in self.adders.items():
-            for a, _ in changers:
-                edges[a].update(b for b in needs_false.get(f, ()) if b != a)
+            falsifiers = sorted({a for a, _ in changers})
+            conditions.append((falsifiers, needs_false.get(f, [])))
+        for falsifiers, readers in conditions:
+            for a in falsifiers:
+                edges[a].update(b for b in readers if b != a)
         pre_pos = [set(task.actions[a].pre_pos) for a in range(n)]
         pre_neg = [set(task.actions[a].pre_neg) for a in range(n)]
         groups = [set().union(*(mutex_of.get(f, set()) for f in pre_pos[a])) if pre_pos[a]
@@ -243,8 +264,7 @@ class Encoding:
         def exclusive(a: int, b: int) -> bool:
             if pre_pos[a] & pre_neg[b] or pre_neg[a] & pre_pos[b]:
                 return True
-            common = groups[a] & groups[b]
-            for gi in common:  # two different members of one mutex group
+            for gi in groups[a] & groups[b]:  # two different members of one mutex group
                 group = self.mutexes[gi]
                 mine = pre_pos[a].intersection(group)
                 theirs = pre_pos[b].intersection(group)
@@ -255,18 +275,35 @@ class Encoding:
         # Tarjan yields components dependencies-first: if a disables b, b's component comes
         # first, which is the execution order we need (b must run before a).
         order: list[int] = []
-        exclusions: list[tuple[int, int]] = []
-        for component in _sccs(list(range(n)), edges):
+        component_of: dict[int, int] = {}
+        for ci, component in enumerate(_sccs(list(range(n)), edges)):
             component.sort()
-            position = {a: i for i, a in enumerate(component)}
-            members = set(component)
             for a in component:
-                for b in edges.get(a, ()):
-                    # a before b inside the component and a disables b: not both
-                    if b in members and position[a] < position[b] and not exclusive(a, b):
-                        exclusions.append((a, b))
+                component_of[a] = ci
             order.extend(component)
-        return order, exclusions
+        position = {a: i for i, a in enumerate(order)}
+        pairs: set[tuple[int, int]] = set()
+        chains: list[list[tuple[int, bool, bool]]] = []
+        for falsifiers, readers in conditions:
+            by_component: dict[int, tuple[set[int], set[int]]] = defaultdict(
+                lambda: (set(), set()))
+            for a in falsifiers:
+                by_component[component_of[a]][0].add(a)
+            for b in readers:
+                by_component[component_of[b]][1].add(b)
+            for fs, rs in by_component.values():
+                if not fs or not rs:
+                    continue
+                members = sorted(fs | rs, key=position.__getitem__)
+                local = [(a, b) for a in fs for b in rs
+                         if a != b and position[a] < position[b]]
+                if not local:
+                    continue
+                if len(local) <= self.pair_factor * len(members):
+                    pairs.update(x for x in local if not exclusive(*x))
+                else:
+                    chains.append([(x, x in fs, x in rs) for x in members])
+        return order, sorted(pairs), chains
 
     # ----------------------------------------------------------------- clauses
     def _fact_layer(self, clauses: list[Clause], basic_vars: dict[int, int]) -> tuple[int, ...]:
@@ -423,6 +460,17 @@ class Encoding:
         else:
             for a, b in self._exclusions:
                 clauses.append([-actions[a], -actions[b]])
+            for chain in self._chains:
+                previous = 0
+                for a, falsifies, reads in chain:
+                    if reads and previous:
+                        clauses.append([-previous, -actions[a]])
+                    if falsifies:
+                        current = self.vars.new()
+                        clauses.append([-actions[a], current])
+                        if previous:
+                            clauses.append([-previous, current])
+                        previous = current
         facts = self._fact_layer(clauses, basic_vars)
         self.steps[t] = StepVariables(before, actions)
         self.steps.append(StepVariables(facts, ()))

@@ -13,6 +13,7 @@ import math
 import time
 from typing import Any
 
+from ...pddl.invariants import mutex_groups
 from ...pddl.task import GroundTask
 from ..base import PlanResult, PlanStatus
 from .encoding import Encoding
@@ -40,7 +41,7 @@ class SatPlanner:
     """The ``z3`` and ``pysat`` backends: same encodings, different solvers."""
 
     def __init__(self, solver: str = "z3", encoding: str = "exists", schedule: str = "linear",
-                 max_horizon: int = 200) -> None:
+                 max_horizon: int = 200, mutexes: bool = True) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"unknown SAT solver {solver!r}; use one of {sorted(SOLVERS)}")
         if encoding not in ("seq", "exists"):
@@ -50,6 +51,7 @@ class SatPlanner:
         self.encoding = encoding
         self.schedule = schedule
         self.max_horizon = max_horizon
+        self.use_mutexes = mutexes
         list(horizons(schedule, 1))  # validate the schedule name now, not mid-search
 
     def solve(self, task: GroundTask, constraints: Any = None, *, deadline: float | None = None,
@@ -59,7 +61,10 @@ class SatPlanner:
             return PlanResult(PlanStatus.ERROR, reason="constraints are not supported yet by "
                               f"the {self.name} backend")
         start = time.perf_counter()
-        encoding = Encoding(task, self.encoding)
+        t0 = time.perf_counter()
+        groups = mutex_groups(task) if self.use_mutexes else ()
+        invariant_s = time.perf_counter() - t0
+        encoding = Encoding(task, self.encoding, groups)
         if any(encoding.constant_value.get(f) is False for f in task.goal_pos) or any(
                 encoding.constant_value.get(f) is True for f in task.goal_neg):
             return PlanResult(PlanStatus.UNSOLVABLE, reason="the goal is unreachable even when "
@@ -73,7 +78,8 @@ class SatPlanner:
         clauses += len(initial)
         encode_s += time.perf_counter() - t0
         stats: dict[str, Any] = {"encoding": self.encoding, "solver": self.solver_name,
-                                 "schedule": self.schedule}
+                                 "schedule": self.schedule, "mutex_groups": len(groups),
+                                 "invariant_time_s": invariant_s}
         status, reason = PlanStatus.UNSOLVABLE_WITHIN_HORIZON, ""
         calls = 0
         for horizon in horizons(self.schedule, self.max_horizon):
@@ -116,11 +122,11 @@ class SatPlanner:
         return PlanResult(status, reason=reason, stats=stats)
 
 
-def z3_planner(encoding: str = "exists", schedule: str = "linear",
-               max_horizon: int = 200) -> SatPlanner:
-    return SatPlanner("z3", encoding, schedule, max_horizon)
+def z3_planner(encoding: str = "exists", schedule: str = "linear", max_horizon: int = 200,
+               mutexes: bool = True) -> SatPlanner:
+    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes)
 
 
-def pysat_planner(encoding: str = "exists", schedule: str = "linear",
-                  max_horizon: int = 200) -> SatPlanner:
-    return SatPlanner("pysat", encoding, schedule, max_horizon)
+def pysat_planner(encoding: str = "exists", schedule: str = "linear", max_horizon: int = 200,
+                  mutexes: bool = True) -> SatPlanner:
+    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes)

@@ -9,7 +9,6 @@ from one horizon, or one replanning call, to the next.
 
 from __future__ import annotations
 
-import re
 import threading
 import time
 from collections.abc import Sequence
@@ -44,7 +43,6 @@ class Z3Solver:
     """Z3 through SMT-LIB2 text; ``logic='QF_FD'`` selects its SAT-core (fastest here)."""
 
     name = "z3"
-    _TRUE = re.compile(r"\(define-fun v(\d+) \(\) Bool\s+true\)")
 
     def __init__(self, logic: str | None = "QF_FD") -> None:
         import z3
@@ -53,10 +51,10 @@ class Z3Solver:
         self.ctx = z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
         self.declared = 0
-        self._model_true: set[int] | None = None
         self._model = None
         self._core: list[int] = []
         self._bools: dict[int, object] = {}
+        self._decls: dict[int, object] = {}  # variable -> raw func_decl pointer (ref held)
 
     def _literal(self, lit: int) -> str:
         return f"v{lit}" if lit > 0 else f"(not v{-lit})"
@@ -90,7 +88,6 @@ class Z3Solver:
         ms = _remaining_ms(deadline)
         self.solver.set("timeout", ms if ms is not None else 4294967295)
         lits = [self.bool(a) if a > 0 else z3.Not(self.bool(-a)) for a in assumptions]
-        self._model_true = None
         answer = self.solver.check(*lits)
         if answer == z3.sat:
             self._model = self.solver.model()
@@ -102,11 +99,27 @@ class Z3Solver:
             return False
         return None
 
+    def _decl(self, var: int):
+        decl = self._decls.get(var)
+        if decl is None:
+            z3, ctx = self._z3, self.ctx.ref()
+            decl = z3.Z3_mk_func_decl(ctx, z3.Z3_mk_string_symbol(ctx, f"v{var}"), 0,
+                                      (z3.Sort * 0)(), z3.Z3_mk_bool_sort(ctx))
+            z3.Z3_inc_ref(ctx, z3.Z3_func_decl_to_ast(ctx, decl))  # lives with the context
+            self._decls[var] = decl
+        return decl
+
     def true_among(self, variables: Sequence[int]) -> set[int]:
-        if self._model_true is None:
-            # one C-side print of the model and a regex scan beat thousands of eval calls
-            self._model_true = {int(m) for m in self._TRUE.findall(self._model.sexpr())}
-        return self._model_true.intersection(variables)
+        # Only the asked variables, through the C API: printing the whole model (or creating
+        # a Python Bool per variable) costs 10x more on planning-sized models (NOTES.md).
+        z3, ctx, model = self._z3, self.ctx.ref(), self._model.model
+        interp, value = z3.Z3_model_get_const_interp, z3.Z3_get_bool_value
+        true: set[int] = set()
+        for var in variables:
+            ast = interp(ctx, model, self._decl(var))
+            if ast and value(ctx, ast) == 1:  # Z3_L_TRUE; absent from the model: don't care
+                true.add(var)
+        return true
 
     def failed_assumptions(self) -> list[int]:
         return list(self._core)
