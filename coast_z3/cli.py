@@ -61,9 +61,14 @@ def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> 
     parsed = time.perf_counter()
     task = ground(domain, problem)
     grounded = time.perf_counter()
+    constraints = None
+    if getattr(args, "constraints", None):
+        from .constraints import load_constraints
+
+        constraints = load_constraints(args.constraints, domain, problem)
     options = {"encoding": args.encoding} if args.encoding else {}
-    result = solve_task(args.planner, task, time_limit=args.time_limit, seed=args.seed,
-                        **options)
+    result = solve_task(args.planner, task, constraints, time_limit=args.time_limit,
+                        seed=args.seed, **options)
     total = time.perf_counter() - start
     stats: dict[str, Any] = {
         "planner": args.planner,
@@ -73,9 +78,12 @@ def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> 
         "facts": task.num_facts,
         "actions": len(task.actions),
         "axioms": len(task.axioms),
+        "constraints": 0 if constraints is None else len(constraints),
     }
     stats.update({k: (round(v, 6) if isinstance(v, float) else v)
                   for k, v in result.stats.items()})
+    if result.diagnostics:
+        stats["diagnostics"] = dict(result.diagnostics)
     if not result.status.solved:
         payload = _result_payload(result.status.json_status, result.reason, time_s=total,
                                   stats=stats)
@@ -83,6 +91,12 @@ def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> 
         return EXIT_INTERNAL if result.status.json_status == "error" else EXIT_NOT_SOLVED
     plan = list(result.plan or ())
     check = validate_plan(domain, problem, plan)
+    if check.valid and constraints is not None:
+        from .constraints import violations
+
+        broken = violations(constraints, task, plan)
+        if broken:
+            check = type(check)(False, f"it breaks constraint {broken[0]}")
     stats["validated"] = check.valid
     if not check.valid:  # a backend bug: never hand out a wrong plan as a solution
         payload = _result_payload("error", f"the planner returned an invalid plan: "
@@ -103,19 +117,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """Classical planning on a bundled blocksworld task (the TAMP demo replaces this later)."""
+    """Symbolic Shelf with the corridor constraint (the TAMP demo replaces this later)."""
     import tempfile
     from pathlib import Path
 
     from .domains import classical
 
     with tempfile.TemporaryDirectory(prefix="coast-z3-demo-") as tmp:
-        problem_path = Path(tmp) / "blocks-6.pddl"
-        problem_path.write_text(classical.blocksworld(6, seed=0), encoding="utf-8")
+        problem_path = Path(tmp) / "shelf-6.pddl"
+        problem_path.write_text(classical.shelf(6, seed=0), encoding="utf-8")
+        if args.constraints is None:
+            args.constraints = str(Path(tmp) / "corridor.py")
+            Path(args.constraints).write_text(classical.SHELF_CORRIDOR, encoding="utf-8")
         if not args.json:
-            sys.stderr.write("coast-z3 demo: blocksworld with 6 blocks, bundled domain, "
-                             f"planner {args.planner}\n")
-        return _run_plan(args, classical.domain_path("blocksworld"), str(problem_path))
+            sys.stderr.write("coast-z3 demo: symbolic shelf, 6 blocks, the red one boxed in at "
+                             "the back; corridor constraint: no pick or place through a "
+                             f"blocked approach; planner {args.planner}\n")
+        return _run_plan(args, classical.domain_path("shelf"), str(problem_path))
 
 
 # --------------------------------------------------------------------------- validate
@@ -187,6 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
         p.add_argument("--encoding", choices=("seq", "exists"), default=None,
                        help="SAT encoding for the z3 and pysat planners (default exists)")
+        p.add_argument("--constraints", default=None, metavar="FILE",
+                       help="a constraints file (Python, def constraints(c): ...)")
 
     p = sub.add_parser("plan", help="classical planning on PDDL files")
     p.add_argument("domain", help="domain PDDL file")

@@ -97,6 +97,12 @@ class PlanFormatError(SourceError):
     """A plan file could not be read (one ``(action arg ...)`` per line, ``;`` comments)."""
 
 
+class ConstraintError(SourceError):
+    """A constraints file is wrong: unknown predicate or action, wrong arity, unknown parameter
+    name, type mismatch, a variable used but never bound, or Python that does not run. The
+    location is the line of the offending call in the constraints file."""
+
+
 class GroundingError(CoastZ3Error):
     """The task cannot be grounded (for example a cost function without a value in ``:init``)."""
 

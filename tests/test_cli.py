@@ -118,7 +118,48 @@ def test_list_backends_json(capsys):
 
 def test_demo(capsys):
     assert main(["demo", "--json"]) == 0
-    assert _json(capsys)["status"] == "solved"
+    payload = _json(capsys)
+    assert payload["status"] == "solved" and payload["stats"]["constraints"] == 2
+    assert payload["stats"]["validated"]
+
+
+@pytest.fixture()
+def shelf(tmp_path):
+    problem = tmp_path / "shelf.pddl"
+    problem.write_text(classical.shelf(5, 0))
+    return classical.domain_path("shelf"), str(problem)
+
+
+@pytest.mark.parametrize("planner", ["z3", "pysat"])
+def test_plan_with_constraints_file(shelf, tmp_path, capsys, planner):
+    rules = tmp_path / "corridor.py"
+    rules.write_text(classical.SHELF_CORRIDOR)
+    assert main(["plan", *shelf, "--json", "--planner", planner]) == 0
+    short = _json(capsys)["plan"]
+    assert main(["plan", *shelf, "--json", "--planner", planner,
+                 "--constraints", str(rules)]) == 0
+    payload = _json(capsys)
+    assert len(payload["plan"]) > len(short) and payload["stats"]["constraints"] == 2
+
+
+def test_constraints_file_errors_exit_2(shelf, tmp_path, capsys):
+    rules = tmp_path / "bad.py"
+    rules.write_text("def constraints(c):\n    c.never(c.fact('levitating', '?b'))\n")
+    assert main(["plan", *shelf, "--constraints", str(rules)]) == 2
+    err = capsys.readouterr().err
+    assert f"{rules}:2:" in err and "unknown predicate 'levitating'" in err
+    assert "Traceback" not in err
+
+
+def test_unsat_constraints_report_the_core(shelf, tmp_path, capsys):
+    rules = tmp_path / "hands-off.py"
+    rules.write_text("def constraints(c):\n"
+                     "    c.never(c.fact('holding', 'red'), reason='hands off', id='h')\n")
+    assert main(["plan", *shelf, "--json", "--constraints", str(rules), "--time-limit",
+                 "20"]) == 1
+    payload = _json(capsys)
+    assert payload["status"] == "unsolvable"
+    assert payload["stats"]["diagnostics"]["conflicting_constraints"][0]["id"] == "h"
 
 
 def test_no_command_is_usage_error(capsys):

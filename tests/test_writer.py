@@ -10,6 +10,7 @@ GENERATED = {
     "logistics": lambda s: classical.logistics(3, 4, seed=s),
     "briefcase": lambda s: classical.briefcase(4, 3, s),
     "warehouse": lambda s: classical.warehouse(4, 4, seed=s),
+    "shelf": lambda s: classical.shelf(6, s),
 }
 
 

@@ -728,4 +728,5 @@ def _build_task(domain: Domain, problem: Problem, grounder: _Grounder, raw_actio
                                          if o.name not in {c.name for c in domain.constants}),
         uses_costs=problem.uses_action_costs,
         fact_index={atom: i for i, atom in enumerate(facts)},
+        type_parents=grounder.parents,
     )

@@ -86,6 +86,26 @@ class GroundTask:
     uses_costs: bool
     stats: GroundingStats | None = None
     fact_index: Mapping[Atom, int] = field(default_factory=dict, repr=False)
+    type_parents: Mapping[str, str | None] = field(default_factory=dict, repr=False)
+    _objects_of: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def is_subtype(self, sub: str, sup: str) -> bool:
+        current: str | None = sub
+        while current is not None:
+            if current == sup:
+                return True
+            current = self.type_parents.get(current)
+        return sup == "object"
+
+    def objects_of(self, types: tuple[str, ...]) -> tuple[str, ...]:
+        """Objects (and constants) of any of ``types``, subtypes included, sorted by name."""
+        result = self._objects_of.get(types)
+        if result is None:
+            result = tuple(sorted(
+                o.name for o in self.objects
+                if any(self.is_subtype(own, t) for own in o.types for t in types)))
+            self._objects_of[types] = result
+        return result
 
     @property
     def num_facts(self) -> int:

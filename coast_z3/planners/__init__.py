@@ -2,9 +2,11 @@
 
 from .base import (
     CONDITIONAL_EFFECTS,
+    CONSTRAINTS,
     DERIVED_PREDICATES,
     NEGATIVE_PRECONDITIONS,
     OPTIMAL,
+    RAW_Z3,
     BackendInfo,
     PlanResult,
     PlanStatus,
@@ -26,13 +28,14 @@ register(BackendInfo(
                         "action-costs", OPTIMAL}),
 ))
 
-_SAT_FEATURES = frozenset({NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES})
+_SAT_FEATURES = frozenset({NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES,
+                           CONSTRAINTS})
 register(BackendInfo(
     name="z3",
     module="coast_z3.planners.sat.planner:z3_planner",
     description="Z3 SMT planner: ∃-step (Madagascar) or sequential (SATPlan) encoding, "
                 "incremental horizon on one solver",
-    features=_SAT_FEATURES,
+    features=_SAT_FEATURES | {RAW_Z3},
     requires=("z3",),
 ))
 register(BackendInfo(

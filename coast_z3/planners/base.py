@@ -42,14 +42,18 @@ class PlanStatus(enum.Enum):
 
 @dataclass(frozen=True, slots=True)
 class PlanResult:
-    """What a backend returns: a status with its reason, the plan when solved, and stats."""
+    """What a backend returns: a status with its reason, the plan when solved, and stats.
+
+    ``diagnostics`` explains a failure in data: for the SAT backends, when no plan exists
+    within the horizon, ``conflicting_constraints`` lists the constraints in the unsat core
+    (id, kind, reason, line), which is what the VLM's "relax" prompt quotes."""
 
     status: PlanStatus
     plan: tuple[GroundAction, ...] | None = None
     cost: float | None = None
     reason: str = ""
     stats: Mapping[str, Any] = field(default_factory=dict)
-    diagnostics: tuple[str, ...] = ()
+    diagnostics: Mapping[str, Any] = field(default_factory=dict)
 
 
 class TaskPlanner(Protocol):
@@ -69,9 +73,10 @@ CONDITIONAL_EFFECTS = "conditional-effects"
 DERIVED_PREDICATES = "derived-predicates"
 ACTION_COSTS = "action-costs"
 CONSTRAINTS = "constraints"
+RAW_Z3 = "raw-z3-callbacks"
 OPTIMAL = "optimal"
 ALL_FEATURES = (NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES, ACTION_COSTS,
-                CONSTRAINTS, OPTIMAL)
+                CONSTRAINTS, RAW_Z3, OPTIMAL)
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,6 +159,8 @@ def solve_task(name: str, task: GroundTask, constraints: Any = None, *,
     missing = task_features(task) - info.features - {ACTION_COSTS}
     if constraints is not None and CONSTRAINTS not in info.features:
         missing |= {CONSTRAINTS}
+    if getattr(constraints, "callbacks", ()) and RAW_Z3 not in info.features:
+        missing |= {RAW_Z3}
     if missing:
         raise PlannerError(f"planner {name!r} does not support {', '.join(sorted(missing))} "
                            "which this task needs")

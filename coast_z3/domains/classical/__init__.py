@@ -11,7 +11,21 @@ from __future__ import annotations
 import random
 from importlib import resources
 
-DOMAINS = ("blocksworld", "gripper", "logistics", "briefcase", "warehouse")
+DOMAINS = ("blocksworld", "gripper", "logistics", "briefcase", "warehouse", "shelf")
+
+#: The Shelf corridor constraint of the paper's Shelf domain, for the symbolic shelf domain.
+SHELF_CORRIDOR = '''"""Reach in from the front: a tile is blocked while a block stands in front."""
+VERSION = 1
+
+
+def constraints(c):
+    c.forbid(c.action("pick", b="?b", t="?t"),
+             when=c.exists("?o ?f", c.fact("in-front", "?f", "?t") & c.fact("on", "?o", "?f")),
+             reason="the approach to ?t is blocked", id="corridor-pick")
+    c.forbid(c.action("place", b="?b", t="?t"),
+             when=c.exists("?o ?f", c.fact("in-front", "?f", "?t") & c.fact("on", "?o", "?f")),
+             reason="the approach to ?t is blocked", id="corridor-place")
+'''
 
 
 def domain_text(name: str) -> str:
@@ -150,6 +164,36 @@ def warehouse(zones: int, crates: int, robots: int = 2, seed: int | random.Rando
                f"{' '.join(zone_names)} - zone")
     goal = [f"(sealed {z})" for z in zone_names]
     return _problem(f"warehouse-{zones}-{crates}", "warehouse", objects, init, goal)
+
+
+def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: int = 4) -> str:
+    """Symbolic Shelf: ``blocks`` blocks on a rows x columns grid (row 1 is the open front);
+    the red block starts at the back of a column with other blocks in front of it, and the
+    goal is the red block on the middle tile of the second row."""
+    if not 1 <= blocks <= rows * columns - 1:
+        raise ValueError(f"between 1 and {rows * columns - 1} blocks fit on the shelf")
+    rng = _rng(seed)
+    tiles = [f"t{r}{c}" for r in range(1, rows + 1) for c in range(1, columns + 1)]
+    goal_tile = f"t2{(columns + 1) // 2}"
+    red_column = rng.choice([c for c in range(1, columns + 1)])
+    red_tile = f"t{rows}{red_column}"
+    if red_tile == goal_tile:
+        red_tile = f"t{rows}{red_column % columns + 1}"
+    column = int(red_tile[2:])
+    front = [f"t{r}{column}" for r in range(1, rows)]
+    others = [t for t in tiles if t not in front and t not in (red_tile, goal_tile)]
+    rng.shuffle(others)
+    names = ["red"] + [f"b{i}" for i in range(1, blocks)]
+    placed = {"red": red_tile}
+    spots = front + others
+    for name, tile in zip(names[1:], spots):
+        placed[name] = tile
+    init = [f"(on {b} {t})" for b, t in placed.items()] + ["(handempty)", "(red red)"]
+    init += [f"(free {t})" for t in tiles if t not in placed.values()]
+    init += [f"(in-front t{r}{c} t{s}{c})" for c in range(1, columns + 1)
+             for s in range(1, rows + 1) for r in range(1, s)]
+    objects = f"{' '.join(names)} - block {' '.join(tiles)} - tile"
+    return _problem(f"shelf-{blocks}", "shelf", objects, init, [f"(on red {goal_tile})"])
 
 
 def _problem(name: str, domain: str, objects: str, init: list[str], goal: list[str],

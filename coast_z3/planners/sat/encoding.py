@@ -487,6 +487,11 @@ class Encoding:
         return g, clauses
 
     @property
+    def order(self) -> list[int]:
+        """Action indices in the order actions of one step execute (∃-step), else 0..n-1."""
+        return self._order
+
+    @property
     def horizon(self) -> int:
         return len(self.steps) - 1
 

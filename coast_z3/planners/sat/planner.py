@@ -5,6 +5,12 @@ the solver learned at horizon ``h`` keep pruning at ``h + 1``. Schedules: ``line
 horizon 0, 1, 2, ...) and ``geometric`` (horizons grow by a factor, Rintanen's observation that
 skipping many short unsatisfiable horizons pays; a plan found at a longer horizon is no longer,
 since steps may be empty).
+
+A :class:`SatSession` is one task on one live solver. The planner keeps the session of the
+last task it was given, so the refinement loop's repeated ``solve(task, constraints)`` calls
+only ground and add the constraints that are new, retire the ones that are gone, and skip the
+horizons an earlier call proved unsatisfiable under a subset of today's constraints (the
+unsat core says which subset).
 """
 
 from __future__ import annotations
@@ -13,9 +19,13 @@ import math
 import time
 from typing import Any
 
+from ...constraints.grounding import ground_constraint
+from ...constraints.model import Constraint, ConstraintSet, Z3Callback
+from ...errors import PlannerError
 from ...pddl.invariants import mutex_groups
 from ...pddl.task import GroundTask
 from ..base import PlanResult, PlanStatus
+from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding
 from .solvers import SOLVERS
 
@@ -37,6 +47,219 @@ def horizons(schedule: str, max_horizon: int, rate: float = 1.4, start: int = 1)
         h *= rate
 
 
+class _Active:
+    """A constraint switched on in a session: its tracking literal and clause emitter."""
+
+    def __init__(self, constraint: Constraint | Z3Callback, track: int,
+                 emitter: ConstraintEmitter | None) -> None:
+        self.constraint = constraint
+        self.track = track
+        self.emitter = emitter
+
+
+class SatSession:
+    """One ground task encoded on one persistent solver, with constraints that come and go."""
+
+    def __init__(self, task: GroundTask, solver: str = "z3", encoding: str = "exists",
+                 mutexes: bool = True) -> None:
+        self.task = task
+        t0 = time.perf_counter()
+        self.groups = mutex_groups(task) if mutexes else ()
+        self.invariant_time_s = time.perf_counter() - t0
+        self.encoding = Encoding(task, encoding, self.groups)
+        self.solver = SOLVERS[solver]()
+        self.solver_name = solver
+        self.helper = ConstraintClauses(self.encoding)
+        self.active: dict[str, _Active] = {}
+        self.clauses = 0
+        self.encode_s = 0.0
+        self._goals: dict[int, int] = {}
+        self._unsat: dict[int, list[frozenset[str]]] = {}  # horizon -> cores (constraint ids)
+        self._track_ids: dict[int, str] = {}
+        self.source: str | None = None
+        t0 = time.perf_counter()
+        self._add(self.encoding.initial())
+        self.encode_s += time.perf_counter() - t0
+
+    @property
+    def unreachable(self) -> bool:
+        cv = self.encoding.constant_value
+        return any(cv.get(f) is False for f in self.task.goal_pos) or any(
+            cv.get(f) is True for f in self.task.goal_neg)
+
+    def _add(self, clauses: list[list[int]]) -> None:
+        self.solver.add(clauses, self.encoding.vars.count)
+        self.clauses += len(clauses)
+
+    # ------------------------------------------------------------------ constraints
+    def sync(self, constraints: ConstraintSet | None) -> tuple[int, int]:
+        """Make the active constraints equal to ``constraints``; returns (added, removed)."""
+        wanted: dict[str, Constraint | Z3Callback] = {}
+        if constraints is not None:
+            self.source = constraints.source
+            for c in (*constraints.constraints, *constraints.callbacks):
+                wanted[c.id] = c
+        removed = [cid for cid, act in self.active.items()
+                   if cid not in wanted or not _same(act.constraint, wanted[cid])]
+        for cid in removed:
+            self.remove(cid)
+        added = 0
+        for cid, c in wanted.items():
+            if cid not in self.active:
+                self.add(c)
+                added += 1
+        return added, len(removed)
+
+    def add(self, constraint: Constraint | Z3Callback) -> None:
+        if constraint.id in self.active:
+            raise ValueError(f"constraint {constraint.id!r} is already active")
+        t0 = time.perf_counter()
+        track = self.encoding.vars.new()
+        clauses: list[list[int]] = []
+        emitter = None
+        if isinstance(constraint, Z3Callback):
+            if self.solver_name != "z3":
+                raise PlannerError(f"constraint {constraint.id}: raw Z3 callbacks need the z3 "
+                                   f"backend, not {self.solver_name}")
+            self.active[constraint.id] = _Active(constraint, track, None)
+            self._add([])  # declare the tracking variable
+            for t in range(self.encoding.horizon):
+                self._callback(constraint, track, t)
+        else:
+            emitter = ConstraintEmitter(self.helper, ground_constraint(
+                constraint, self.task, self.source), track)
+            for t in range(self.encoding.horizon + 1):
+                emitter.state(t, clauses)
+                if t < self.encoding.horizon:
+                    emitter.transition(t, clauses)
+            self.active[constraint.id] = _Active(constraint, track, emitter)
+            self._add(clauses)
+        self._track_ids[track] = constraint.id
+        self.encode_s += time.perf_counter() - t0
+
+    def remove(self, constraint_id: str) -> None:
+        act = self.active.pop(constraint_id)
+        self._add([[-act.track]])  # retired for good: its clauses are satisfied from now on
+
+    def _callback(self, constraint: Z3Callback, track: int, t: int) -> None:
+        import z3
+
+        view = _Z3View(self, t)
+        try:
+            expr = constraint.function(t, view)
+        except Exception as exc:
+            raise PlannerError(f"raw Z3 constraint {constraint.id} (line {constraint.line}) "
+                               f"raised {type(exc).__name__}: {exc}") from exc
+        if isinstance(expr, bool):
+            expr = z3.BoolVal(expr, self.solver.ctx)
+        if not isinstance(expr, z3.BoolRef) or expr.ctx != self.solver.ctx:
+            raise PlannerError(f"raw Z3 constraint {constraint.id} must return a z3 Boolean "
+                               f"built from v.fact(...) / v.action(...), got {expr!r}")
+        self.solver.add_expr(z3.Or(z3.Not(self.solver.bool(track)), expr))
+
+    # ------------------------------------------------------------------ horizon
+    def extend_to(self, horizon: int) -> None:
+        t0 = time.perf_counter()
+        while self.encoding.horizon < horizon:
+            clauses = self.encoding.extend()
+            t = self.encoding.horizon - 1
+            for act in self.active.values():
+                if act.emitter is not None:
+                    act.emitter.transition(t, clauses)
+                    act.emitter.state(t + 1, clauses)
+            self._add(clauses)
+            for act in self.active.values():
+                if act.emitter is None:
+                    self._callback(act.constraint, act.track, t)  # type: ignore[arg-type]
+        self.encode_s += time.perf_counter() - t0
+
+    def goal(self, horizon: int) -> int:
+        g = self._goals.get(horizon)
+        if g is None:
+            g, clauses = self.encoding.goal(horizon)
+            self._add(clauses)
+            self._goals[horizon] = g
+        return g
+
+    def known_unsat(self, horizon: int) -> bool:
+        ids = set(self.active)
+        return any(core <= ids for core in self._unsat.get(horizon, ()))
+
+    def solve(self, horizon: int, deadline: float | None) -> bool | None:
+        self.extend_to(horizon)
+        goal = self.goal(horizon)
+        tracks = [act.track for act in self.active.values()]
+        answer = self.solver.solve([goal, *tracks], deadline)
+        if answer is False:
+            failed = set(self.solver.failed_assumptions())
+            core = frozenset(self._track_ids[v] for v in failed if v in self._track_ids)
+            self._unsat.setdefault(horizon, []).append(core)
+        return answer
+
+    def last_core(self, horizon: int) -> list[str]:
+        cores = [c for c in self._unsat.get(horizon, ()) if c <= set(self.active)]
+        return sorted(min(cores, key=len)) if cores else []
+
+    def helper_index(self) -> dict[tuple[str, tuple[str, ...]], int]:
+        """(action name, args) -> action index, for raw Z3 callbacks."""
+        index = getattr(self, "_action_index", None)
+        if index is None:
+            index = {(a.name, a.args): i for i, a in enumerate(self.task.actions)}
+            self._action_index = index
+        return index
+
+    def plan(self, horizon: int) -> list[int]:
+        true = self.solver.true_among(self.encoding.action_variables(horizon))
+        return self.encoding.decode(true, horizon)
+
+
+def _same(a: Constraint | Z3Callback, b: Constraint | Z3Callback) -> bool:
+    if isinstance(a, Z3Callback) or isinstance(b, Z3Callback):
+        return type(a) is type(b) and a.function is b.function  # type: ignore[union-attr]
+    return a == b
+
+
+class _Z3View:
+    """What a raw Z3 callback sees at step ``t``: facts at t (and t + 1) and actions at t."""
+
+    def __init__(self, session: SatSession, t: int) -> None:
+        self._s = session
+        self.step = t
+
+    def _fact(self, t: int, predicate: str, args: tuple[str, ...]):
+        import z3
+
+        from ...pddl.model import Atom
+
+        atom = Atom(predicate.lower(), tuple(a.lower() for a in args))
+        task, ctx = self._s.task, self._s.solver.ctx
+        f = task.fact_id(atom)
+        if f is None:
+            return z3.BoolVal(atom in task.static_atoms, ctx)
+        constant = self._s.encoding.constant_value.get(f)
+        if constant is not None:
+            return z3.BoolVal(constant, ctx)
+        return self._s.solver.bool(self._s.encoding.steps[t].facts[f])
+
+    def fact(self, predicate: str, *args: str):
+        """The fact in the state of this step."""
+        return self._fact(self.step, predicate, args)
+
+    def next_fact(self, predicate: str, *args: str):
+        """The fact in the state after this step."""
+        return self._fact(self.step + 1, predicate, args)
+
+    def action(self, name: str, *args: str):
+        """The ground action taken at this step (False if the task has no such action)."""
+        import z3
+
+        key = (name.lower(), tuple(a.lower() for a in args))
+        index = self._s.helper_index().get(key)
+        if index is None:
+            return z3.BoolVal(False, self._s.solver.ctx)
+        return self._s.solver.bool(self._s.encoding.steps[self.step].actions[index])
+
+
 class SatPlanner:
     """The ``z3`` and ``pysat`` backends: same encodings, different solvers."""
 
@@ -46,80 +269,87 @@ class SatPlanner:
             raise ValueError(f"unknown SAT solver {solver!r}; use one of {sorted(SOLVERS)}")
         if encoding not in ("seq", "exists"):
             raise ValueError(f"unknown encoding {encoding!r}; use 'seq' or 'exists'")
+        if max_horizon < 0:
+            raise ValueError("max_horizon must be >= 0")
         self.name = solver
         self.solver_name = solver
         self.encoding = encoding
         self.schedule = schedule
         self.max_horizon = max_horizon
         self.use_mutexes = mutexes
+        self.session: SatSession | None = None
         list(horizons(schedule, 1))  # validate the schedule name now, not mid-search
 
-    def solve(self, task: GroundTask, constraints: Any = None, *, deadline: float | None = None,
-              seed: int = 0) -> PlanResult:
-        del seed  # the encodings are deterministic; solver seeds come with the constraint API
-        if constraints is not None:
-            return PlanResult(PlanStatus.ERROR, reason="constraints are not supported yet by "
-                              f"the {self.name} backend")
+    def session_for(self, task: GroundTask) -> tuple[SatSession, bool]:
+        """The live session of ``task`` (kept from the last call) or a new one."""
+        if self.session is not None and self.session.task is task:
+            return self.session, True
+        self.session = SatSession(task, self.solver_name, self.encoding, self.use_mutexes)
+        return self.session, False
+
+    def solve(self, task: GroundTask, constraints: ConstraintSet | None = None, *,
+              deadline: float | None = None, seed: int = 0) -> PlanResult:
+        del seed  # the encodings and both solvers are deterministic
+        if constraints is not None and not isinstance(constraints, ConstraintSet):
+            raise TypeError("constraints must be a ConstraintSet (see coast_z3.constraints)")
         start = time.perf_counter()
-        t0 = time.perf_counter()
-        groups = mutex_groups(task) if self.use_mutexes else ()
-        invariant_s = time.perf_counter() - t0
-        encoding = Encoding(task, self.encoding, groups)
-        if any(encoding.constant_value.get(f) is False for f in task.goal_pos) or any(
-                encoding.constant_value.get(f) is True for f in task.goal_neg):
-            return PlanResult(PlanStatus.UNSOLVABLE, reason="the goal is unreachable even when "
-                              "delete effects are ignored (relaxed reachability)")
-        solver = SOLVERS[self.solver_name]()
-        encode_s = solve_s = 0.0
-        clauses = 0
-        t0 = time.perf_counter()
-        initial = encoding.initial()
-        solver.add(initial, encoding.vars.count)
-        clauses += len(initial)
-        encode_s += time.perf_counter() - t0
+        session, reused = self.session_for(task)
+        encode_before, calls = session.encode_s, 0
+        added, removed = session.sync(constraints)
         stats: dict[str, Any] = {"encoding": self.encoding, "solver": self.solver_name,
-                                 "schedule": self.schedule, "mutex_groups": len(groups),
-                                 "invariant_time_s": invariant_s}
+                                 "schedule": self.schedule, "mutex_groups": len(session.groups),
+                                 "invariant_time_s": 0.0 if reused else session.invariant_time_s,
+                                 "reused_session": reused, "constraints": len(session.active),
+                                 "constraints_added": added, "constraints_removed": removed}
+        if session.unreachable:
+            return PlanResult(PlanStatus.UNSOLVABLE, reason="the goal is unreachable even when "
+                              "delete effects are ignored (relaxed reachability)", stats=stats)
+        solve_s = 0.0
         status, reason = PlanStatus.UNSOLVABLE_WITHIN_HORIZON, ""
-        calls = 0
+        diagnostics: dict[str, Any] = {}
+        last = None
         for horizon in horizons(self.schedule, self.max_horizon):
-            t0 = time.perf_counter()
-            while encoding.horizon < horizon:
-                step = encoding.extend()
-                solver.add(step, encoding.vars.count)
-                clauses += len(step)
-            goal, goal_clauses = encoding.goal(horizon)
-            solver.add(goal_clauses, encoding.vars.count)
-            clauses += len(goal_clauses)
-            encode_s += time.perf_counter() - t0
+            if session.known_unsat(horizon):
+                last = horizon
+                continue
             if deadline is not None and time.monotonic() > deadline:
                 status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
                 break
             t0 = time.perf_counter()
-            answer = solver.solve([goal], deadline)
+            answer = session.solve(horizon, deadline)
             solve_s += time.perf_counter() - t0
             calls += 1
+            last = horizon
             if answer is None:
                 status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
                 break
             if answer:
                 t0 = time.perf_counter()
-                true = solver.true_among(encoding.action_variables(horizon))
-                plan = tuple(task.actions[a] for a in encoding.decode(true, horizon))
+                plan = tuple(task.actions[a] for a in session.plan(horizon))
                 stats["extract_time_s"] = time.perf_counter() - t0
-                stats.update(horizon=horizon, variables=encoding.vars.count, clauses=clauses,
-                             encode_time_s=encode_s, solve_time_s=solve_s, solver_calls=calls,
+                stats.update(horizon=horizon, variables=session.encoding.vars.count,
+                             clauses=session.clauses,
+                             encode_time_s=session.encode_s - encode_before,
+                             solve_time_s=solve_s, solver_calls=calls,
                              search_time_s=time.perf_counter() - start)
                 cost = (sum(a.cost for a in plan) if task.uses_costs else float(len(plan)))
                 return PlanResult(PlanStatus.SOLVED, plan, cost,
                                   reason=f"plan of {len(plan)} action(s) at horizon {horizon}",
                                   stats=stats)
         else:
-            reason = f"no plan within horizon {self.max_horizon}"
-        stats.update(horizon=encoding.horizon, variables=encoding.vars.count, clauses=clauses,
-                     encode_time_s=encode_s, solve_time_s=solve_s, solver_calls=calls,
+            core = session.last_core(self.max_horizon) if last is not None else []
+            records = [describe(session.active[cid].constraint) for cid in core]
+            diagnostics = {"horizon": self.max_horizon, "conflicting_constraints": records}
+            if records:
+                reason = (f"no plan within horizon {self.max_horizon} under the constraints "
+                          f"{', '.join(core)} (unsat core)")
+            else:
+                reason = f"no plan within horizon {self.max_horizon}, even without constraints"
+        stats.update(horizon=session.encoding.horizon, variables=session.encoding.vars.count,
+                     clauses=session.clauses, encode_time_s=session.encode_s - encode_before,
+                     solve_time_s=solve_s, solver_calls=calls,
                      search_time_s=time.perf_counter() - start)
-        return PlanResult(status, reason=reason, stats=stats)
+        return PlanResult(status, reason=reason, stats=stats, diagnostics=diagnostics)
 
 
 def z3_planner(encoding: str = "exists", schedule: str = "linear", max_horizon: int = 200,

@@ -76,6 +76,10 @@ class Z3Solver:
         if parts:
             self.solver.from_string("\n".join(parts))
 
+    def add_expr(self, expr) -> None:
+        """Assert a z3 Boolean built in this solver's context (raw callbacks)."""
+        self.solver.add(expr)
+
     def bool(self, var: int):
         ref = self._bools.get(var)
         if ref is None:

@@ -1,0 +1,259 @@
+"""Ground a constraint set against a ground task: formulas over fact ids and action indices.
+
+The result is still solver-independent; the SAT planner turns it into guarded clauses step by
+step, and tests evaluate it against plans. A *formula* is ``True``, ``False``, a fact leaf
+``("f", fact_id, offset)`` (offset 1: the successor state) or ``("not", x)``, ``("and", xs)``,
+``("or", xs)``. Static atoms become constants here, and atoms the task can never reach are
+``False``, so a constraint over static geometry (``in-front``) costs nothing per step.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from ..errors import ConstraintError
+from ..pddl.model import Atom, TypedName
+from ..pddl.task import GroundTask
+from .model import (
+    ActionPattern,
+    Always,
+    AndCond,
+    AtLeast,
+    AtMost,
+    Before,
+    Cond,
+    ConstCond,
+    Constraint,
+    ConstraintSet,
+    EqualCond,
+    ExistsCond,
+    FactCond,
+    ForAllCond,
+    Forbid,
+    Never,
+    NextCond,
+    NotCond,
+    OrCond,
+)
+
+Formula = bool | tuple
+
+
+def f_not(x: Formula) -> Formula:
+    if x is True or x is False:
+        return not x
+    if x[0] == "not":
+        return x[1]
+    return ("not", x)
+
+
+def f_and(items: list[Formula]) -> Formula:
+    out: list[Formula] = []
+    for x in items:
+        if x is False:
+            return False
+        if x is True:
+            continue
+        out.extend(x[1] if x[0] == "and" else (x,))
+    if not out:
+        return True
+    return out[0] if len(out) == 1 else ("and", tuple(out))
+
+
+def f_or(items: list[Formula]) -> Formula:
+    out: list[Formula] = []
+    for x in items:
+        if x is True:
+            return True
+        if x is False:
+            continue
+        out.extend(x[1] if x[0] == "or" else (x,))
+    if not out:
+        return False
+    return out[0] if len(out) == 1 else ("or", tuple(out))
+
+
+def facts_of(x: Formula, offset: int | None = None) -> set[int]:
+    """Fact ids a formula reads (at ``offset`` only, when given)."""
+    if x is True or x is False:
+        return set()
+    if x[0] == "f":
+        return {x[1]} if offset is None or x[2] == offset else set()
+    if x[0] == "not":
+        return facts_of(x[1], offset)
+    return set().union(*(facts_of(y, offset) for y in x[1]))
+
+
+def evaluate(x: Formula, state: frozenset[int], successor: frozenset[int] | None = None) -> bool:
+    if x is True or x is False:
+        return x
+    tag = x[0]
+    if tag == "f":
+        if x[2] == 1:
+            if successor is None:
+                raise ValueError("formula reads the successor state, none given")
+            return x[1] in successor
+        return x[1] in state
+    if tag == "not":
+        return not evaluate(x[1], state, successor)
+    if tag == "and":
+        return all(evaluate(y, state, successor) for y in x[1])
+    return any(evaluate(y, state, successor) for y in x[1])
+
+
+@dataclass(frozen=True, slots=True)
+class GroundForbid:
+    id: str
+    instances: tuple[tuple[int, Formula], ...]  # (action index, when formula)
+
+
+@dataclass(frozen=True, slots=True)
+class GroundInvariant:
+    """Each formula holds in every state (in every transition when it reads offset 1)."""
+
+    id: str
+    formulas: tuple[Formula, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class GroundCount:
+    """Per entry: at most (or at least) ``bound`` of the formulas hold in every state."""
+
+    id: str
+    entries: tuple[tuple[int, tuple[Formula, ...]], ...]
+    at_most: bool
+
+
+@dataclass(frozen=True, slots=True)
+class GroundBefore:
+    """Per entry: a ``second`` action only at a step after some ``first`` action."""
+
+    id: str
+    entries: tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]
+
+
+GroundConstraint = GroundForbid | GroundInvariant | GroundCount | GroundBefore
+
+
+class _Grounder:
+    def __init__(self, task: GroundTask, source: str | None) -> None:
+        self.task = task
+        self.source = source
+        self.by_name: dict[str, list[int]] = defaultdict(list)
+        for i, action in enumerate(task.actions):
+            self.by_name[action.name].append(i)
+        self.objects = {o.name for o in task.objects}
+
+    def fail(self, constraint: Constraint, message: str) -> ConstraintError:
+        return ConstraintError(f"constraint {constraint.id}: {message}", filename=self.source,
+                               line=constraint.line)
+
+    def check_terms(self, constraint: Constraint, terms) -> None:
+        for term in terms:
+            if term is not None and not term.startswith("?") and term not in self.objects:
+                raise self.fail(constraint, f"unknown object {term!r} in this problem")
+
+    def bindings(self, variables: tuple[TypedName, ...],
+                 base: dict[str, str]) -> Iterator[dict[str, str]]:
+        domains = [self.task.objects_of(v.types) for v in variables]
+        for values in itertools.product(*domains):
+            binding = dict(base)
+            binding.update(zip((v.name for v in variables), values))
+            yield binding
+
+    def condition(self, cond: Cond | None, binding: dict[str, str], offset: int = 0) -> Formula:
+        if cond is None:
+            return True
+        if isinstance(cond, FactCond):
+            atom = Atom(cond.predicate, tuple(binding.get(a, a) for a in cond.args))
+            fact = self.task.fact_id(atom)
+            if fact is not None:
+                return ("f", fact, offset)
+            return atom in self.task.static_atoms
+        if isinstance(cond, EqualCond):
+            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
+        if isinstance(cond, NotCond):
+            return f_not(self.condition(cond.body, binding, offset))
+        if isinstance(cond, NextCond):
+            return self.condition(cond.body, binding, 1)
+        if isinstance(cond, AndCond):
+            return f_and([self.condition(x, binding, offset) for x in cond.items])
+        if isinstance(cond, OrCond):
+            return f_or([self.condition(x, binding, offset) for x in cond.items])
+        if isinstance(cond, ExistsCond):
+            return f_or([self.condition(cond.body, b, offset)
+                         for b in self.bindings(cond.variables, binding)])
+        if isinstance(cond, ForAllCond):
+            return f_and([self.condition(cond.body, b, offset)
+                          for b in self.bindings(cond.variables, binding)])
+        if isinstance(cond, ConstCond):
+            return cond.value
+        raise TypeError(f"not a condition: {cond!r}")
+
+    def matches(self, pattern: ActionPattern,
+                base: dict[str, str]) -> Iterator[tuple[int, dict[str, str]]]:
+        for index in self.by_name.get(pattern.name, ()):
+            args = self.task.actions[index].args
+            binding = dict(base)
+            for term, value in zip(pattern.args, args):
+                if term is None:
+                    continue
+                if term.startswith("?"):
+                    if binding.setdefault(term, value) != value:
+                        break
+                elif term != value:
+                    break
+            else:
+                yield index, binding
+
+    def ground(self, constraint: Constraint) -> GroundConstraint:
+        if isinstance(constraint, Forbid):
+            self.check_terms(constraint, constraint.action.args)
+            instances = []
+            for index, binding in self.matches(constraint.action, {}):
+                when = self.condition(constraint.when, binding)
+                if when is not False:
+                    instances.append((index, when))
+            return GroundForbid(constraint.id, tuple(instances))
+        if isinstance(constraint, (Never, Always)):
+            formulas = []
+            for binding in self.bindings(constraint.variables, {}):
+                value = self.condition(constraint.condition, binding)
+                formulas.append(f_not(value) if isinstance(constraint, Never) else value)
+            return GroundInvariant(constraint.id, tuple(x for x in formulas if x is not True))
+        if isinstance(constraint, (AtMost, AtLeast)):
+            entries = []
+            for outer in self.bindings(constraint.variables, {}):
+                items = [self.condition(constraint.condition, b)
+                         for b in self.bindings(constraint.counted, outer)]
+                entries.append((constraint.count, tuple(x for x in items if x is not False)))
+            return GroundCount(constraint.id, tuple(entries), isinstance(constraint, AtMost))
+        if isinstance(constraint, Before):
+            self.check_terms(constraint, constraint.first.args + constraint.second.args)
+            entries = []
+            for binding in self.bindings(constraint.variables, {}):
+                firsts = tuple(i for i, _ in self.matches(constraint.first, binding))
+                seconds = tuple(i for i, _ in self.matches(constraint.second, binding))
+                if seconds:
+                    entries.append((firsts, seconds))
+            return GroundBefore(constraint.id, tuple(entries))
+        raise TypeError(f"not a constraint: {constraint!r}")
+
+
+def ground_constraints(constraints: ConstraintSet, task: GroundTask) -> list[GroundConstraint]:
+    """Ground every declarative constraint of the set (callbacks are left to the planner)."""
+    grounder = _Grounder(task, constraints.source)
+    return [grounder.ground(c) for c in constraints.constraints]
+
+
+def ground_constraint(constraint: Constraint, task: GroundTask,
+                      source: str | None = None) -> GroundConstraint:
+    return _Grounder(task, source).ground(constraint)
+
+
+__all__ = ["Formula", "GroundBefore", "GroundConstraint", "GroundCount", "GroundForbid",
+           "GroundInvariant", "evaluate", "facts_of", "f_and", "f_not", "f_or",
+           "ground_constraint", "ground_constraints"]

@@ -1,0 +1,80 @@
+"""Load a trusted constraints file: ``def constraints(c):`` plus optional docstring and VERSION.
+
+This runs the file's Python in this process, so it is for files a person wrote. Files written
+by a VLM go through the sandbox (a child process that returns the constraint set as JSON).
+Whatever goes wrong is a :class:`ConstraintError` that names the file and the line: a syntax
+error, a missing ``constraints`` function, a bad call on ``c``, or any exception the file raises
+(reported at the innermost line of the file in the traceback).
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import traceback
+
+from ..errors import ConstraintError
+from ..pddl.model import Domain, Problem
+from .builder import ConstraintBuilder
+from .model import ConstraintSet
+
+SUPPORTED_VERSIONS = (1,)
+
+
+def load_constraints(path: str | os.PathLike, domain: Domain, problem: Problem | None = None,
+                     *, trusted: bool = True) -> ConstraintSet:
+    filename = os.fspath(path)
+    try:
+        with open(filename, encoding="utf-8") as handle:
+            source = handle.read()
+    except OSError as exc:
+        raise ConstraintError(f"cannot read constraints file: {exc.strerror}",
+                              filename=filename) from None
+    return constraints_from_source(source, domain, problem, filename=filename, trusted=trusted)
+
+
+def constraints_from_source(source: str, domain: Domain, problem: Problem | None = None, *,
+                            filename: str = "<constraints>",
+                            trusted: bool = True) -> ConstraintSet:
+    try:
+        tree = ast.parse(source, filename=filename)
+        code = compile(tree, filename, "exec")
+    except SyntaxError as exc:
+        raise ConstraintError(f"syntax error: {exc.msg}", filename=filename, line=exc.lineno,
+                              column=exc.offset) from None
+    namespace: dict = {"__name__": "coast_z3_constraints", "__file__": filename}
+    builder = ConstraintBuilder(domain, problem, filename=filename, trusted=trusted)
+    try:
+        exec(code, namespace)  # noqa: S102 - trusted files only, see the module docstring
+        entry = namespace.get("constraints")
+        if not callable(entry):
+            raise ConstraintError("the file defines no function 'constraints(c)'",
+                                  filename=filename, line=1)
+        entry(builder)
+    except ConstraintError:
+        raise
+    except Exception as exc:  # anything the user's code raises, located in their file
+        raise ConstraintError(f"{type(exc).__name__}: {exc}", filename=filename,
+                              line=_innermost_line(exc, filename)) from exc
+    version = namespace.get("VERSION", 1)
+    if version not in SUPPORTED_VERSIONS:
+        raise ConstraintError(f"VERSION = {version!r} is not supported (known: "
+                              f"{', '.join(map(str, SUPPORTED_VERSIONS))})", filename=filename,
+                              line=_assignment_line(tree, "VERSION"))
+    return builder.build(ast.get_docstring(tree) or "", version)
+
+
+def _innermost_line(exc: BaseException, filename: str) -> int | None:
+    line = None
+    for frame in traceback.extract_tb(exc.__traceback__):
+        if frame.filename == filename:
+            line = frame.lineno
+    return line
+
+
+def _assignment_line(tree: ast.Module, name: str) -> int | None:
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == name for t in node.targets):
+            return node.lineno
+    return None
