@@ -729,4 +729,6 @@ def _build_task(domain: Domain, problem: Problem, grounder: _Grounder, raw_actio
         uses_costs=problem.uses_action_costs,
         fact_index={atom: i for i, atom in enumerate(facts)},
         type_parents=grounder.parents,
+        domain=domain,
+        problem=problem,
     )

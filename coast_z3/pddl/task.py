@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from .model import Atom, TypedName
 
@@ -87,6 +88,9 @@ class GroundTask:
     stats: GroundingStats | None = None
     fact_index: Mapping[Atom, int] = field(default_factory=dict, repr=False)
     type_parents: Mapping[str, str | None] = field(default_factory=dict, repr=False)
+    # the lifted model it was ground from, for backends that plan on PDDL (Fast Downward)
+    domain: Any = field(default=None, repr=False, compare=False)
+    problem: Any = field(default=None, repr=False, compare=False)
     _objects_of: dict = field(default_factory=dict, repr=False, compare=False)
 
     def is_subtype(self, sub: str, sup: str) -> bool:

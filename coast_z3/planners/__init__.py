@@ -1,6 +1,7 @@
 """Task-planning backends behind one protocol, registered by name."""
 
 from .base import (
+    ACTION_COSTS,
     CONDITIONAL_EFFECTS,
     CONSTRAINTS,
     DERIVED_PREDICATES,
@@ -44,6 +45,24 @@ register(BackendInfo(
     description="the same encodings on CaDiCaL through python-sat (pure propositional)",
     features=_SAT_FEATURES,
     requires=("pysat",),
+))
+
+_FD_FEATURES = frozenset({NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES,
+                          ACTION_COSTS, CONSTRAINTS})
+register(BackendInfo(
+    name="fd",
+    module="coast_z3.planners.fd:fd_planner",
+    description="Fast Downward (up-fast-downward wheel) with COAST's search: eager weighted "
+                "A* w=2, FF, preferred operators; forbid/never/always constraints as PDDL",
+    features=_FD_FEATURES,
+    requires=("up_fast_downward",),
+))
+register(BackendInfo(
+    name="fd-lama",
+    module="coast_z3.planners.fd:fd_lama_planner",
+    description="Fast Downward lama-first; constraints as for fd",
+    features=_FD_FEATURES,
+    requires=("up_fast_downward",),
 ))
 
 __all__ = [

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import importlib
+import importlib.util
 import inspect
 import time
 from collections.abc import Callable, Mapping
@@ -88,12 +89,16 @@ class BackendInfo:
     requires: tuple[str, ...] = ()  # importable modules the backend needs
 
     def available(self) -> tuple[bool, str]:
-        """Whether the backend's requirements import, and why not."""
+        """Whether the backend's requirements are installed, and why not. Found, not
+        imported: importing z3 or Fast Downward's package just to list backends costs time
+        (and ``up_fast_downward`` imports unified_planning)."""
         for module in self.requires:
             try:
-                importlib.import_module(module)
-            except ImportError as error:
+                found = importlib.util.find_spec(module) is not None
+            except (ImportError, ValueError) as error:
                 return False, f"needs the {module!r} module ({error})"
+            if not found:
+                return False, f"needs the {module!r} module (not installed)"
         return True, ""
 
 
