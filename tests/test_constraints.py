@@ -303,3 +303,35 @@ def test_sequential_counter_is_exact():
             with Solver(name="cadical195", bootstrap_with=clauses) as solver:
                 assumptions = [v if b else -v for v, b in zip(lits, bits)]
                 assert solver.solve(assumptions=assumptions) == (sum(bits) <= k)
+
+
+def test_pruned_existential_grounding_equals_plain_expansion():
+    """exists over a conjunction is expanded variable by variable with early pruning; the
+    same condition under a disjunction takes the plain path: both must agree everywhere."""
+    import random
+
+    from coast_z3.constraints.grounding import evaluate, ground_constraints
+
+    domain, problem = shelf(6, seed=3)
+    task = ground(domain, problem)
+    c = ConstraintBuilder(domain, problem)
+    body = (c.fact("in-front", "?f", "?t") & c.fact("on", "?o", "?f")
+            & ~c.fact("red", "?o"))
+    c.forbid(c.action("pick", t="?t"), when=c.exists("?o ?f", body))
+    c.forbid(c.action("pick", t="?t"), when=c.exists("?o ?f", body | c.equal("b1", "b2")))
+    c.never(c.exists("?b", c.fact("holding", "?b") & c.exists("?t", c.fact("free", "?t")
+                                                              & c.fact("in-front", "?t", "t31"))))
+    c.never(c.exists("?b", (c.fact("holding", "?b") & c.exists("?t", c.fact("free", "?t")
+                     & c.fact("in-front", "?t", "t31"))) | c.equal("b1", "b2")))
+    fast, plain, inv_fast, inv_plain = ground_constraints(c.build(), task)
+    assert len(fast.instances) == len(plain.instances) > 0
+    assert len(inv_fast.formulas) == len(inv_plain.formulas) > 0
+    rng = random.Random(0)
+    state = task.initial_state()
+    for _ in range(40):
+        for (a, x), (b, y) in zip(fast.instances, plain.instances):
+            assert a == b and evaluate(x, state) == evaluate(y, state)
+        assert [evaluate(x, state) for x in inv_fast.formulas] == [
+            evaluate(x, state) for x in inv_plain.formulas]
+        state = task.apply(rng.choice([a for a in task.actions if task.applicable(a, state)]),
+                           state)

@@ -214,3 +214,24 @@ def test_every_exists_step_is_executable_in_its_order(case, pair_factor, monkeyp
                 solver.add_clause([-v for v in actions if v in model] +
                                   [v for v in actions if v not in model])
     assert multi_action_steps > 0 or case.startswith("blocksworld")  # one hand: sequential
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_deadline_is_kept_inside_one_hard_solver_call(solver):
+    """The pigeonhole formula with 11 pigeons is far beyond a second for CDCL: the answer
+    must come near the deadline (PySAT's CaDiCaL cannot be interrupted, so it solves in
+    conflict-budget slices and looks at the clock in between)."""
+    import time
+
+    from coast_z3.planners.sat.solvers import SOLVERS as BACKENDS
+
+    pigeons, holes = 11, 10
+    var = {(p, h): p * holes + h + 1 for p in range(pigeons) for h in range(holes)}
+    clauses = [[var[(p, h)] for h in range(holes)] for p in range(pigeons)]
+    clauses += [[-var[(p, h)], -var[(q, h)]] for h in range(holes)
+                for p in range(pigeons) for q in range(p + 1, pigeons)]
+    backend = BACKENDS[solver]()
+    backend.add(clauses, len(var))
+    start = time.monotonic()
+    assert backend.solve([], start + 0.5) is None
+    assert time.monotonic() - start < 2.0

@@ -37,6 +37,7 @@ from .model import (
     NextCond,
     NotCond,
     OrCond,
+    free_variables,
 )
 
 Formula = bool | tuple
@@ -146,6 +147,7 @@ class _Grounder:
         for i, action in enumerate(task.actions):
             self.by_name[action.name].append(i)
         self.objects = {o.name for o in task.objects}
+        self.fluent_predicates = {atom.predicate for atom in task.facts}
 
     def fail(self, constraint: Constraint, message: str) -> ConstraintError:
         return ConstraintError(f"constraint {constraint.id}: {message}", filename=self.source,
@@ -179,11 +181,18 @@ class _Grounder:
             return f_not(self.condition(cond.body, binding, offset))
         if isinstance(cond, NextCond):
             return self.condition(cond.body, binding, 1)
-        if isinstance(cond, AndCond):
-            return f_and([self.condition(x, binding, offset) for x in cond.items])
-        if isinstance(cond, OrCond):
-            return f_or([self.condition(x, binding, offset) for x in cond.items])
+        if isinstance(cond, (AndCond, OrCond)):
+            conjunction = isinstance(cond, AndCond)
+            items: list[Formula] = []
+            for x in cond.items:  # stop at the first deciding constant (static atoms)
+                value = self.condition(x, binding, offset)
+                if value is (not conjunction):
+                    return value
+                items.append(value)
+            return f_and(items) if conjunction else f_or(items)
         if isinstance(cond, ExistsCond):
+            if isinstance(cond.body, AndCond):
+                return self._exists_conjunction(cond, binding, offset)
             return f_or([self.condition(cond.body, b, offset)
                          for b in self.bindings(cond.variables, binding)])
         if isinstance(cond, ForAllCond):
@@ -192,6 +201,52 @@ class _Grounder:
         if isinstance(cond, ConstCond):
             return cond.value
         raise TypeError(f"not a condition: {cond!r}")
+
+    def _exists_conjunction(self, cond: ExistsCond, binding: dict[str, str],
+                            offset: int) -> Formula:
+        """``exists vars (c1 and c2 ...)`` expanded one variable at a time, testing each
+        conjunct as soon as its variables are bound: a false static conjunct such as
+        ``(in-front ?f ?t)`` prunes every binding below it (12 tiles, not 12 x blocks)."""
+        items = cond.body.items  # type: ignore[attr-defined]
+        needs = [free_variables(x) for x in items]
+        names = {v.name for v in cond.variables}
+        static_first = sorted(cond.variables, key=lambda v: -sum(
+            1 for x, n in zip(items, needs) if v.name in n and self._is_static(x)))
+        order = list(static_first)
+        outer = set(binding)
+        pending_at: list[list[int]] = [[] for _ in range(len(order) + 1)]
+        for i, need in enumerate(needs):
+            inner = need & names
+            level = max((j + 1 for j, v in enumerate(order) if v.name in inner), default=0)
+            if not (need - names) <= outer:
+                level = len(order)  # mentions a variable bound further out: evaluate last
+            pending_at[level].append(i)
+        alternatives: list[Formula] = []
+
+        def expand(level: int, current: dict[str, str], parts: list[Formula]) -> bool:
+            for i in pending_at[level]:
+                value = self.condition(items[i], current, offset)
+                if value is False:
+                    return False
+                if value is not True:
+                    parts = parts + [value]
+            if level == len(order):
+                alternatives.append(f_and(parts))
+                return alternatives[-1] is True
+            variable = order[level]
+            for obj in self.task.objects_of(variable.types):
+                current[variable.name] = obj
+                if expand(level + 1, current, parts):
+                    return True  # the disjunction is already true
+            current.pop(variable.name, None)
+            return False
+
+        if expand(0, dict(binding), []):
+            return True
+        return f_or(alternatives)
+
+    def _is_static(self, cond: Cond) -> bool:
+        return isinstance(cond, FactCond) and cond.predicate not in self.fluent_predicates
 
     def matches(self, pattern: ActionPattern,
                 base: dict[str, str]) -> Iterator[tuple[int, dict[str, str]]]:
@@ -213,8 +268,15 @@ class _Grounder:
         if isinstance(constraint, Forbid):
             self.check_terms(constraint, constraint.action.args)
             instances = []
+            # the condition depends only on the variables it mentions: ground it once per
+            # binding of those (once per tile, not once per block and tile)
+            used = sorted(free_variables(constraint.when))
+            cache: dict[tuple[str, ...], Formula] = {}
             for index, binding in self.matches(constraint.action, {}):
-                when = self.condition(constraint.when, binding)
+                key = tuple(binding[v] for v in used)
+                when = cache.get(key)
+                if when is None:
+                    when = cache[key] = self.condition(constraint.when, binding)
                 if when is not False:
                     instances.append((index, when))
             return GroundForbid(constraint.id, tuple(instances))

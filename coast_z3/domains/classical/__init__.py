@@ -166,12 +166,17 @@ def warehouse(zones: int, crates: int, robots: int = 2, seed: int | random.Rando
     return _problem(f"warehouse-{zones}-{crates}", "warehouse", objects, init, goal)
 
 
-def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: int = 4) -> str:
+def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: int = 4,
+          boxed: bool = True) -> str:
     """Symbolic Shelf: ``blocks`` blocks on a rows x columns grid (row 1 is the open front);
     the red block starts at the back of a column with other blocks in front of it, and the
-    goal is the red block on the middle tile of the second row."""
-    if not 1 <= blocks <= rows * columns - 1:
-        raise ValueError(f"between 1 and {rows * columns - 1} blocks fit on the shelf")
+    goal is the red block on the middle tile of the second row.
+
+    ``boxed=False`` keeps the tiles in front of the red block and of the goal tile free, so
+    the corridor constraint does not change the shortest plan (to measure its overhead)."""
+    capacity = rows * columns - 1 - (0 if boxed else rows)
+    if not 1 <= blocks <= capacity:
+        raise ValueError(f"between 1 and {capacity} blocks fit on this shelf")
     rng = _rng(seed)
     tiles = [f"t{r}{c}" for r in range(1, rows + 1) for c in range(1, columns + 1)]
     goal_tile = f"t2{(columns + 1) // 2}"
@@ -181,11 +186,14 @@ def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: in
         red_tile = f"t{rows}{red_column % columns + 1}"
     column = int(red_tile[2:])
     front = [f"t{r}{column}" for r in range(1, rows)]
-    others = [t for t in tiles if t not in front and t not in (red_tile, goal_tile)]
+    goal_front = [f"t{r}{goal_tile[2:]}" for r in range(1, int(goal_tile[1]))]
+    keep_free = set() if boxed else set(front) | set(goal_front)
+    others = [t for t in tiles
+              if t not in front and t not in (red_tile, goal_tile) and t not in keep_free]
     rng.shuffle(others)
     names = ["red"] + [f"b{i}" for i in range(1, blocks)]
     placed = {"red": red_tile}
-    spots = front + others
+    spots = (front if boxed else []) + others
     for name, tile in zip(names[1:], spots):
         placed[name] = tile
     init = [f"(on {b} {t})" for b, t in placed.items()] + ["(handempty)", "(red red)"]
@@ -193,7 +201,8 @@ def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: in
     init += [f"(in-front t{r}{c} t{s}{c})" for c in range(1, columns + 1)
              for s in range(1, rows + 1) for r in range(1, s)]
     objects = f"{' '.join(names)} - block {' '.join(tiles)} - tile"
-    return _problem(f"shelf-{blocks}", "shelf", objects, init, [f"(on red {goal_tile})"])
+    name = f"shelf-{blocks}" if boxed else f"shelf-open-{blocks}"
+    return _problem(name, "shelf", objects, init, [f"(on red {goal_tile})"])
 
 
 def _problem(name: str, domain: str, objects: str, init: list[str], goal: list[str],

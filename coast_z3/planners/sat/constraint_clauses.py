@@ -11,10 +11,10 @@ constraints in its core.
 order, and a constraint must hold in every intermediate state of that linearisation:
 
 * ``forbid(a, when=c)``: ``c`` must be false where ``a`` runs, so no action ordered before
-  ``a`` in the same step may change a fact ``c`` reads (one chain per fact and step says "a
-  changer of f earlier in the order is taken"). This is the issue's "treat c as an extra
-  precondition of a in the disabling graph", expressed against the fixed order so that
-  constraints can be added later without rebuilding the order.
+  ``a`` in the same step may change a fact ``c`` reads (one chain per set of facts read and
+  step says "a changer of one of them earlier in the order is taken"). This treats ``c`` as
+  an extra precondition of ``a`` in the disabling graph, expressed against the fixed order
+  so that constraints can be added later without rebuilding the order.
 * state invariants and counts: at most one action per step may change the facts they read, so
   each intermediate state agrees with the step's first or last state on those facts.
 * anything that reads the successor state (``c.next``): an action changing what it reads must
@@ -76,8 +76,9 @@ class ConstraintClauses:
         self.changers = {f: sorted(acts, key=self.position.__getitem__)
                          for f, acts in changers.items()}
         self._lits: dict[tuple[Formula, int], int | bool] = {}
-        self._chains: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        self._chains: dict[tuple[frozenset[int], int], list[tuple[int, int]]] = {}
         self._alone: dict[int, tuple[list[int], list[int]]] = {}
+        self._support: dict[Formula, frozenset[int]] = {}
 
     # ------------------------------------------------------------------ formulas
     def literal(self, x: Formula, t: int, clauses: list[Clause]) -> int | bool:
@@ -131,6 +132,12 @@ class ConstraintClauses:
                 result.add(f)
         return result
 
+    def support_set(self, x: Formula) -> frozenset[int]:
+        cached = self._support.get(x)
+        if cached is None:
+            cached = self._support[x] = frozenset(self.support(x))
+        return cached
+
     def changers_of(self, facts: set[int]) -> list[int]:
         acts: set[int] = set()
         for f in facts:
@@ -138,22 +145,25 @@ class ConstraintClauses:
         return sorted(acts, key=self.position.__getitem__)
 
     # ------------------------------------------------------------------ ∃-step helpers
-    def changed_before(self, f: int, a: int, t: int, clauses: list[Clause]) -> int | None:
-        """A variable that is true when a changer of ``f`` ordered before ``a`` is taken at
-        step ``t`` (None when no such changer exists)."""
-        chain = self._chains.get((f, t))
+    def changed_before(self, facts: frozenset[int], a: int, t: int,
+                       clauses: list[Clause]) -> int | None:
+        """A variable that is true when an action that changes one of ``facts`` and is
+        ordered before ``a`` is taken at step ``t`` (None when there is no such action).
+        One chain per (fact set, step), shared by every action whose condition reads that
+        set (all ``pick(?b, t3)`` share the facts in front of ``t3``)."""
+        chain = self._chains.get((facts, t))
         if chain is None:
             chain = []
             actions = self.enc.steps[t].actions
             previous = 0
-            for b in self.changers.get(f, ()):
+            for b in self.changers_of(set(facts)):
                 v = self.enc.vars.new()
                 clauses.append([-actions[b], v])
                 if previous:
                     clauses.append([-previous, v])
                 chain.append((self.position[b], v))
                 previous = v
-            self._chains[(f, t)] = chain
+            self._chains[(facts, t)] = chain
         p = self.position[a]
         last = None
         for position, v in chain:
@@ -237,10 +247,9 @@ class ConstraintEmitter:
                 if facts_of(when, 1):
                     self._guard(clauses, h.alone(a, t, clauses))
                 else:
-                    for f in sorted(h.support(when)):
-                        v = h.changed_before(f, a, t, clauses)
-                        if v is not None:
-                            self._guard(clauses, [[-actions[a], -v]])
+                    v = h.changed_before(h.support_set(when), a, t, clauses)
+                    if v is not None:
+                        self._guard(clauses, [[-actions[a], -v]])
         elif isinstance(c, GroundInvariant):
             for x in c.formulas:
                 reads_next = bool(facts_of(x, 1))

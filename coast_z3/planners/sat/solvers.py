@@ -9,7 +9,6 @@ from one horizon, or one replanning call, to the next.
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Sequence
 from typing import Protocol
@@ -51,28 +50,33 @@ class Z3Solver:
         self.ctx = z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
         self.declared = 0
+        self._names: list[str] = [""]
+        self._negations: list[str] = [""]
         self._model = None
         self._core: list[int] = []
         self._bools: dict[int, object] = {}
         self._decls: dict[int, object] = {}  # variable -> raw func_decl pointer (ref held)
 
-    def _literal(self, lit: int) -> str:
-        return f"v{lit}" if lit > 0 else f"(not v{-lit})"
-
     def add(self, clauses: Sequence[Clause], num_vars: int) -> None:
+        # literal text is looked up, not formatted: index v is "v<v>", index -v "(not v<v>)"
+        names = self._names
         parts: list[str] = []
         if num_vars > self.declared:
-            parts.extend(f"(declare-const v{i} Bool)"
-                         for i in range(self.declared + 1, num_vars + 1))
+            fresh = range(self.declared + 1, num_vars + 1)
+            parts.extend(f"(declare-const v{i} Bool)" for i in fresh)
+            names.extend(f"v{i}" for i in fresh)
+            self._negations.extend(f"(not v{i})" for i in fresh)
             self.declared = num_vars
-        lit = self._literal
+        negations = self._negations
         for clause in clauses:
             if len(clause) == 1:
-                parts.append(f"(assert {lit(clause[0])})")
+                x = clause[0]
+                parts.append(f"(assert {names[x] if x > 0 else negations[-x]})")
             elif not clause:
                 parts.append("(assert false)")
             else:
-                parts.append("(assert (or " + " ".join(map(lit, clause)) + "))")
+                parts.append("(assert (or " + " ".join(
+                    [names[x] if x > 0 else negations[-x] for x in clause]) + "))")
         if parts:
             self.solver.from_string("\n".join(parts))
 
@@ -130,16 +134,20 @@ class Z3Solver:
 
 
 class PySatSolver:
-    """CaDiCaL 1.9.5 (or another PySAT solver) with assumptions and interruption."""
+    """CaDiCaL 1.9.5 (or another PySAT solver) with assumptions and a deadline.
+
+    PySAT's CaDiCaL cannot be interrupted from another thread, so a deadline is kept by
+    solving in slices of a conflict budget (growing by half each slice, up to ten times the
+    first) and looking at the
+    clock in between; learned clauses survive from slice to slice."""
 
     name = "pysat"
+    first_budget = 20000  # conflicts; a few tens of milliseconds on planning CNFs
 
     def __init__(self, engine: str = "cadical195") -> None:
         from pysat.solvers import Solver
 
         self.solver = Solver(name=engine)
-        # PySAT's CaDiCaL cannot be interrupted: the deadline is then checked between calls
-        self.interruptible = not engine.startswith(("cd", "cadical"))
         self._model: set[int] = set()
 
     def add(self, clauses: Sequence[Clause], num_vars: int) -> None:
@@ -148,22 +156,19 @@ class PySatSolver:
 
     def solve(self, assumptions: Sequence[int], deadline: float | None) -> bool | None:
         self._model = set()
-        if deadline is None or not self.interruptible:
-            if deadline is not None and time.monotonic() > deadline:
-                return None
-            answer = self.solver.solve(assumptions=list(assumptions))
+        assumptions = list(assumptions)
+        if deadline is None:
+            answer = self.solver.solve(assumptions=assumptions)
         else:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return None
-            timer = threading.Timer(remaining, self.solver.interrupt)
-            timer.start()
-            try:
-                answer = self.solver.solve_limited(assumptions=list(assumptions),
-                                                   expect_interrupt=True)
-            finally:
-                timer.cancel()
-                self.solver.clear_interrupt()
+            budget = self.first_budget
+            while True:
+                if time.monotonic() > deadline:
+                    return None
+                self.solver.conf_budget(budget)
+                answer = self.solver.solve_limited(assumptions=assumptions)
+                if answer is not None:
+                    break
+                budget = min(budget + budget // 2, 10 * self.first_budget)
         if answer:
             self._model = {lit for lit in self.solver.get_model() or () if lit > 0}
         return answer

@@ -1,0 +1,305 @@
+"""Task-planner benchmark: time to first plan for every backend, all in one run.
+
+    python benchmarks/planners.py [--quick] [--limit S] [--out FILE.jsonl] [--json]
+
+For blocksworld (8 to 30 blocks), gripper, logistics and the symbolic Shelf (4x3 tiles, 3 to 8
+blocks; with and without the corridor constraint) it measures, per backend (z3-seq, z3-exists,
+pysat-seq, pysat-exists, fd, fd-lama), the wall time of parse + ground + encode + solve (Fast
+Downward: parse + ground + its own process, translator and search), the plan length and
+whether the validator accepts the plan (and, with constraints, whether the plan keeps them).
+
+Each measurement runs in a child process with a hard time limit, so a solver that cannot be
+interrupted (CaDiCaL inside a horizon) or a stuck planner costs at most the limit. Rows are
+appended to a JSONL file as they finish; running again with the same ``--out`` skips what is
+already there, so an interrupted benchmark resumes. The summary compares, in this run:
+z3 against pysat on the same encoding, z3 against fd on the Shelf tasks, the cost of the
+corridor constraint for z3, and replanning after one more state-action block against a cold
+plan with the same constraints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+BACKENDS = {
+    "z3-seq": ("z3", {"encoding": "seq"}),
+    "z3-exists": ("z3", {"encoding": "exists"}),
+    "pysat-seq": ("pysat", {"encoding": "seq"}),
+    "pysat-exists": ("pysat", {"encoding": "exists"}),
+    "fd": ("fd", {}),
+    "fd-lama": ("fd-lama", {}),
+}
+
+
+def tasks(quick: bool) -> list[dict]:
+    """Each task: name, family, generator call, and whether it carries the corridor rule."""
+    out: list[dict] = []
+    for n in ((8, 12) if quick else (8, 12, 16, 20, 30)):
+        out.append({"task": f"blocksworld-{n}", "family": "blocksworld", "domain": "blocksworld",
+                    "gen": ["blocksworld", [n], {"seed": 0}]})
+    for balls in ((10,) if quick else (10, 20)):
+        out.append({"task": f"gripper-{balls}", "family": "gripper", "domain": "gripper",
+                    "gen": ["gripper", [balls], {}]})
+    for cities, packages in (((3, 6),) if quick else ((3, 6), (4, 10))):
+        out.append({"task": f"logistics-{cities}-{packages}", "family": "logistics",
+                    "domain": "logistics",
+                    "gen": ["logistics", [cities, packages], {"seed": 0}]})
+    for blocks in ((4, 6) if quick else (3, 4, 5, 6, 7, 8)):
+        for corridor in (False, True):
+            out.append({"task": f"shelf-{blocks}" + ("+corridor" if corridor else ""),
+                        "family": "shelf", "domain": "shelf", "corridor": corridor,
+                        "gen": ["shelf", [blocks], {"seed": 0}]})
+    # the red block reachable: the corridor does not change the plan, only the encoding
+    for blocks in ((6,) if quick else (4, 6, 8)):
+        for corridor in (False, True):
+            out.append({"task": f"shelf-open-{blocks}" + ("+corridor" if corridor else ""),
+                        "family": "shelf-open", "domain": "shelf", "corridor": corridor,
+                        "gen": ["shelf", [blocks], {"seed": 0, "boxed": False}]})
+    return out
+
+
+# ------------------------------------------------------------------ one measurement (child)
+
+
+def measure(spec: dict, backend: str, limit: float) -> dict:
+    from coast_z3.constraints import ConstraintBuilder, constraints_from_source, violations
+    from coast_z3.domains import classical
+    from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
+    from coast_z3.planners import create_planner
+
+    name, args, kwargs = spec["gen"]
+    problem_text = getattr(classical, name)(*args, **kwargs)
+    domain_text = classical.domain_text(spec["domain"])
+    planner_name, options = BACKENDS[backend]
+    best = None
+    for _ in range(3):  # best of 3 when a run is short; one run otherwise
+        planner = create_planner(planner_name, **options)
+        start = time.perf_counter()
+        domain = parse_domain(domain_text)
+        problem = parse_problem(problem_text, domain)
+        constraints = None
+        if spec.get("corridor"):
+            constraints = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+        task = ground(domain, problem)
+        front = time.perf_counter() - start
+        result = planner.solve(task, constraints, deadline=time.monotonic() + limit)
+        total = time.perf_counter() - start
+        if best is None or total < best[0]:
+            best = (total, front, result, planner)
+        if total > 1.0:
+            break
+    total, front, result, planner = best
+    row = {"task": spec["task"], "family": spec["family"], "backend": backend,
+           "status": result.status.json_status, "time_s": total, "parse_ground_s": front,
+           "plan_length": len(result.plan) if result.plan is not None else None,
+           "horizon": result.stats.get("horizon"), "valid": None}
+    if result.plan is not None:
+        ok = validate_plan(domain, problem, result.plan).valid
+        if ok and constraints is not None:
+            ok = not violations(constraints, task, result.plan)
+        row["valid"] = ok
+    if result.plan and constraints is not None and planner_name in ("z3", "pysat"):
+        # replanning: one more state-action block (the first pick, in the state it was
+        # taken in), warm on the live planner vs cold on a fresh one
+        first = next(a for a in result.plan if a.name == "pick")
+        state = task.initial_state()
+        for action in result.plan:
+            if action is first:
+                break
+            state = task.apply(action, state)
+        c = ConstraintBuilder(domain, problem)
+        on = [task.facts[f] for f in sorted(state) if task.facts[f].predicate == "on"]
+        when = c.all_of(*(c.fact(a.predicate, *a.args) for a in on))
+        c.forbid(c.action(first.name, *first.args), when=when, id="learned-block")
+        more = constraints.with_constraints(*c.build().constraints)
+        t0 = time.perf_counter()
+        warm = planner.solve(task, more, deadline=time.monotonic() + limit)
+        row["replan_warm_s"] = time.perf_counter() - t0
+        cold_planner = create_planner(planner_name, **options)
+        t0 = time.perf_counter()
+        cold = cold_planner.solve(task, more, deadline=time.monotonic() + limit)
+        row["replan_cold_s"] = time.perf_counter() - t0
+        row["replan_status"] = [warm.status.json_status, cold.status.json_status]
+    return row
+
+
+# ------------------------------------------------------------------ driver (parent)
+
+
+def _run_child(spec: dict, backend: str, limit: float) -> dict:
+    command = [sys.executable, __file__, "--child", json.dumps(spec), backend, str(limit)]
+    try:
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=limit * 3 + 30)
+    except subprocess.TimeoutExpired:
+        return {"task": spec["task"], "family": spec["family"], "backend": backend,
+                "status": "timeout", "time_s": None, "note": "killed at the hard limit"}
+    lines = [x for x in proc.stdout.splitlines() if x.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        return {"task": spec["task"], "family": spec["family"], "backend": backend,
+                "status": "error", "time_s": None, "note": tail}
+    return json.loads(lines[-1])
+
+
+def _load(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue  # a line cut by an interruption: measured again
+    return rows
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return None if not a or not b else a / b
+
+
+def summarise(rows: list[dict]) -> dict:
+    by = {(r["task"], r["backend"]): r for r in rows}
+
+    def t(task: str, backend: str) -> float | None:
+        r = by.get((task, backend))
+        return r["time_s"] if r and r.get("status") == "solved" else None
+
+    names = sorted({r["task"] for r in rows}, key=lambda n: [r["task"] for r in rows].index(n))
+    z3_vs_pysat = {}
+    for enc in ("seq", "exists"):
+        ratios = [_ratio(t(n, f"z3-{enc}"), t(n, f"pysat-{enc}")) for n in names]
+        z3_vs_pysat[enc] = [x for x in ratios if x is not None]
+    shelf = [n for n in names if n.startswith("shelf")]
+    z3_vs_fd = {n: _ratio(t(n, "z3-exists"), t(n, "fd")) for n in shelf}
+    front = [r["parse_ground_s"] for r in rows
+             if r["task"].startswith("shelf") and r.get("parse_ground_s") is not None]
+    corridor_cost, corridor_overhead = {}, {}
+    for n in shelf:
+        if n.endswith("+corridor"):
+            base = n.split("+")[0]
+            target = corridor_overhead if base.startswith("shelf-open") else corridor_cost
+            for b in ("z3-seq", "z3-exists"):
+                target[f"{base} {b}"] = _ratio(t(n, b), t(base, b))
+    replan = {f"{r['task']} {r['backend']}": _ratio(r.get("replan_warm_s"),
+                                                     r.get("replan_cold_s"))
+              for r in rows if "replan_warm_s" in r}
+
+    def median(xs):
+        xs = [x for x in xs if x is not None]
+        return statistics.median(xs) if xs else None
+
+    return {
+        "z3_over_pysat_median": {k: median(v) for k, v in z3_vs_pysat.items()},
+        "z3_over_pysat_max": {k: (max(v) if v else None) for k, v in z3_vs_pysat.items()},
+        "shelf_z3_exists_over_fd": z3_vs_fd,
+        "shelf_z3_exists_over_fd_median": median(z3_vs_fd.values()),
+        "corridor_cost_ratio": corridor_cost,
+        "corridor_cost_median": median(corridor_cost.values()),
+        "corridor_overhead_ratio": corridor_overhead,
+        "corridor_overhead_median": median(corridor_overhead.values()),
+        "replan_warm_over_cold": replan,
+        "replan_warm_over_cold_median": median(replan.values()),
+        "shelf_parse_ground_ms_max": max(front) * 1e3 if front else None,
+        "invalid_plans": [f"{r['task']} {r['backend']}" for r in rows if r.get("valid") is False],
+    }
+
+
+def _fmt(x, spec="{:.3f}") -> str:
+    return "-" if x is None else spec.format(x)
+
+
+def table(rows: list[dict]) -> str:
+    backends = list(BACKENDS)
+    names = []
+    for r in rows:
+        if r["task"] not in names:
+            names.append(r["task"])
+    by = {(r["task"], r["backend"]): r for r in rows}
+    lines = ["| task | " + " | ".join(backends) + " |",
+             "|---|" + "---:|" * len(backends)]
+    for n in names:
+        cells = []
+        for b in backends:
+            r = by.get((n, b))
+            if r is None:
+                cells.append("")
+            elif r.get("status") == "solved":
+                mark = "" if r.get("valid") else " INVALID"
+                cells.append(f"{r['time_s']:.3f} ({r['plan_length']}){mark}")
+            else:
+                cells.append(r.get("status", "?"))
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "--child":
+        spec, backend, limit = json.loads(argv[1]), argv[2], float(argv[3])
+        print(json.dumps(measure(spec, backend, limit)))
+        return 0
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a subset that runs in ~1 minute")
+    parser.add_argument("--limit", type=float, default=None,
+                        help="seconds per (task, backend); default 60, 10 with --quick")
+    parser.add_argument("--out", default=None, help="JSONL results file (resumed if present)")
+    parser.add_argument("--backends", default=",".join(BACKENDS))
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    args = parser.parse_args(argv)
+    limit = args.limit or (10.0 if args.quick else 60.0)
+    chosen = [b for b in args.backends.split(",") if b]
+    unknown = set(chosen) - set(BACKENDS)
+    if unknown:
+        parser.error(f"unknown backend(s) {', '.join(sorted(unknown))}")
+    out = Path(args.out) if args.out else Path(tempfile.gettempdir()) / (
+        f"coast-z3-planners-{'quick' if args.quick else 'full'}-{os.getpid()}.jsonl")
+    rows = _load(out)
+    done = {(r["task"], r["backend"]) for r in rows}
+    with out.open("a", encoding="utf-8") as sink:
+        for spec in tasks(args.quick):
+            for backend in chosen:
+                if (spec["task"], backend) in done:
+                    continue
+                row = _run_child(spec, backend, limit)
+                rows.append(row)
+                sink.write(json.dumps(row) + "\n")
+                sink.flush()
+                print(f"{row['task']:>22} {backend:>13} {row['status']:>10} "
+                      f"{_fmt(row.get('time_s'))} s", file=sys.stderr)
+    summary = summarise(rows)
+    print(table(rows))
+    print()
+    print(json.dumps(summary, indent=2) if args.json else _summary_text(summary))
+    print(f"\nrows: {out}", file=sys.stderr)
+    return 0
+
+
+def _summary_text(s: dict) -> str:
+    return "\n".join([
+        f"z3 / pysat, median (max): seq {_fmt(s['z3_over_pysat_median']['seq'], '{:.2f}')}x "
+        f"({_fmt(s['z3_over_pysat_max']['seq'], '{:.2f}')}x), exists "
+        f"{_fmt(s['z3_over_pysat_median']['exists'], '{:.2f}')}x "
+        f"({_fmt(s['z3_over_pysat_max']['exists'], '{:.2f}')}x)",
+        f"shelf z3-exists / fd, median: {_fmt(s['shelf_z3_exists_over_fd_median'], '{:.2f}')}x",
+        f"corridor constraint, same plan (shelf-open, z3 with / without), median: "
+        f"{_fmt(s['corridor_overhead_median'], '{:.2f}')}x",
+        f"corridor constraint, longer plan (boxed shelf, z3 with / without), median: "
+        f"{_fmt(s['corridor_cost_median'], '{:.2f}')}x",
+        f"shelf parse + ground (+ constraints), max: "
+        f"{_fmt(s['shelf_parse_ground_ms_max'], '{:.1f}')} ms",
+        f"replan after one more block, warm / cold, median: "
+        f"{_fmt(s['replan_warm_over_cold_median'], '{:.2f}')}x",
+        f"invalid plans: {', '.join(s['invalid_plans']) or 'none'}",
+    ])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
