@@ -36,7 +36,14 @@ BACKENDS = {
     "pysat-exists": ("pysat", {"encoding": "exists"}),
     "fd": ("fd", {}),
     "fd-lama": ("fd-lama", {}),
+    # horizon schedules (the default above is "interleaved"), on the classical tasks only
+    "z3-exists-linear": ("z3", {"encoding": "exists", "schedule": "linear"}),
+    "z3-exists-geometric": ("z3", {"encoding": "exists", "schedule": "geometric"}),
+    "pysat-exists-linear": ("pysat", {"encoding": "exists", "schedule": "linear"}),
+    "pysat-exists-geometric": ("pysat", {"encoding": "exists", "schedule": "geometric"}),
 }
+SCHEDULE_BACKENDS = {b for b in BACKENDS if b.endswith(("-linear", "-geometric"))}
+MAIN_BACKENDS = [b for b in BACKENDS if b not in SCHEDULE_BACKENDS]
 
 
 def tasks(quick: bool) -> list[dict]:
@@ -216,8 +223,8 @@ def _fmt(x, spec="{:.3f}") -> str:
     return "-" if x is None else spec.format(x)
 
 
-def table(rows: list[dict]) -> str:
-    backends = list(BACKENDS)
+def table(rows: list[dict], backends: list[str] | None = None) -> str:
+    backends = backends or MAIN_BACKENDS
     names = []
     for r in rows:
         if r["task"] not in names:
@@ -251,11 +258,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=float, default=None,
                         help="seconds per (task, backend); default 60, 10 with --quick")
     parser.add_argument("--out", default=None, help="JSONL results file (resumed if present)")
-    parser.add_argument("--backends", default=",".join(BACKENDS))
+    parser.add_argument("--backends", default=None,
+                        help="comma-separated (default: all; --quick: without the schedule "
+                             "comparison)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = parser.parse_args(argv)
     limit = args.limit or (10.0 if args.quick else 60.0)
-    chosen = [b for b in args.backends.split(",") if b]
+    chosen = ([b for b in args.backends.split(",") if b] if args.backends
+              else MAIN_BACKENDS if args.quick else list(BACKENDS))
     unknown = set(chosen) - set(BACKENDS)
     if unknown:
         parser.error(f"unknown backend(s) {', '.join(sorted(unknown))}")
@@ -268,6 +278,8 @@ def main(argv: list[str] | None = None) -> int:
             for backend in chosen:
                 if (spec["task"], backend) in done:
                     continue
+                if backend in SCHEDULE_BACKENDS and spec["family"].startswith("shelf"):
+                    continue
                 row = _run_child(spec, backend, limit)
                 rows.append(row)
                 sink.write(json.dumps(row) + "\n")
@@ -277,6 +289,11 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarise(rows)
     print(table(rows))
     print()
+    if any(r["backend"] in SCHEDULE_BACKENDS for r in rows):
+        print(table([r for r in rows if not r["family"].startswith("shelf")],
+                    ["z3-exists-linear", "z3-exists-geometric", "z3-exists",
+                     "pysat-exists-linear", "pysat-exists-geometric", "pysat-exists"]))
+        print()
     print(json.dumps(summary, indent=2) if args.json else _summary_text(summary))
     print(f"\nrows: {out}", file=sys.stderr)
     return 0

@@ -50,14 +50,14 @@ def test_compiled_pddl_keeps_the_constraints(seed):
     again = parse_domain(domain_to_pddl(compiled_domain))
     assert domain_to_pddl(again) == domain_to_pddl(compiled_domain)
     parse_problem(problem_to_pddl(compiled_problem), again)
-    result = create_planner("pysat", encoding="seq").solve(ground(compiled_domain,
+    result = create_planner("pysat", encoding="seq", schedule="linear").solve(ground(compiled_domain,
                                                                    compiled_problem))
     assert result.status is PlanStatus.SOLVED
     plan = _on_original(task, result.plan)
     assert validate_plan(domain, problem, plan).valid
     assert violations(cs, task, plan) == []
     # and it costs exactly what the constrained SAT plan costs (both are optimal here)
-    direct = create_planner("pysat", encoding="seq").solve(task, cs)
+    direct = create_planner("pysat", encoding="seq", schedule="linear").solve(task, cs)
     assert len(direct.plan) == len(plan)
 
 

@@ -69,11 +69,59 @@ def test_sequential_is_length_optimal_and_exists_is_shorter(solver):
     assert par.stats["horizon"] < seq.stats["horizon"]
 
 
-@pytest.mark.parametrize("schedule", ["linear", "geometric"])
-def test_schedules_find_valid_plans(schedule):
-    domain, problem = load_case("logistics-2-2")
-    result = create_planner("z3", schedule=schedule).solve(ground(domain, problem))
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("schedule", ["linear", "geometric", "interleaved"])
+@pytest.mark.parametrize("case", sorted(SMALL_CASES))
+def test_schedules_find_valid_plans(schedule, case, solver):
+    domain, problem = load_case(case, seed=3)
+    task = ground(domain, problem)
+    result = create_planner(solver, schedule=schedule).solve(task)
     assert validate_plan(domain, problem, result.plan).valid
+    if schedule == "linear":  # step-optimal with the sequential encoding
+        seq = create_planner(solver, schedule="linear", encoding="seq").solve(task)
+        optimal = create_planner("bfs").solve(task)
+        assert len(seq.plan) == len(optimal.plan) or task.uses_costs
+
+
+def test_interleaved_schedule_solves_what_linear_cannot_in_time():
+    """Gripper with 20 balls: the linear schedule is stuck proving short horizons
+    unsatisfiable; interleaving horizons finds a plan (and elimination trims it)."""
+    import time
+
+    from coast_z3.domains import classical
+
+    domain = parse_domain(classical.domain_text("gripper"))
+    problem = parse_problem(classical.gripper(20), domain)
+    task = ground(domain, problem)
+    stuck = create_planner("pysat", schedule="linear").solve(task,
+                                                             deadline=time.monotonic() + 2)
+    assert stuck.status is PlanStatus.TIMEOUT
+    result = create_planner("pysat").solve(task, deadline=time.monotonic() + 30)
+    assert result.status is PlanStatus.SOLVED
+    assert validate_plan(domain, problem, result.plan).valid
+    assert len(result.plan) <= 70  # 59 is optimal; elimination removes the idle moves
+
+
+def test_action_elimination_respects_constraints():
+    from coast_z3.constraints import ConstraintBuilder
+    from coast_z3.constraints.grounding import ground_constraints
+    from coast_z3.domains import classical
+    from coast_z3.planners.sat.postprocess import PlanChecker, eliminate_actions
+
+    domain = parse_domain(classical.domain_text("shelf"))
+    problem = parse_problem(classical.shelf(4, 0, boxed=False), domain)
+    task = ground(domain, problem)
+    index = {str(a): i for i, a in enumerate(task.actions)}
+    b1 = next(a.args[1] for a in problem.init if a.predicate == "on" and a.args[0] == "b1")
+    red = next(a.args[1] for a in problem.init if a.predicate == "on" and a.args[0] == "red")
+    plan = [index[f"(pick b1 {b1})"], index[f"(place b1 {b1})"], index[f"(pick red {red})"],
+            index["(place red t22)"]]
+    assert eliminate_actions(task, plan) == plan[2:]
+    c = ConstraintBuilder(domain, problem)
+    c.before(c.action("pick", "b1"), c.action("pick", "red"))
+    checker = PlanChecker(task, ground_constraints(c.build(), task))
+    assert eliminate_actions(task, plan, checker) == plan
+    assert eliminate_actions(task, plan, PlanChecker(task, (), opaque=True)) == plan
 
 
 def test_horizon_schedules():

@@ -27,6 +27,7 @@ from ...pddl.task import GroundTask
 from ..base import PlanResult, PlanStatus
 from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding
+from .postprocess import PlanChecker, eliminate_actions
 from .solvers import SOLVERS
 
 
@@ -36,7 +37,8 @@ def horizons(schedule: str, max_horizon: int, rate: float = 1.4, start: int = 1)
         yield from range(0, max_horizon + 1)
         return
     if schedule != "geometric":
-        raise ValueError(f"unknown horizon schedule {schedule!r}; use 'linear' or 'geometric'")
+        raise ValueError(f"unknown horizon schedule {schedule!r}; use 'linear', 'geometric' "
+                         "or 'interleaved'")
     yield 0
     h = float(start)
     last = 0
@@ -185,11 +187,12 @@ class SatSession:
         ids = set(self.active)
         return any(core <= ids for core in self._unsat.get(horizon, ()))
 
-    def solve(self, horizon: int, deadline: float | None) -> bool | None:
+    def solve(self, horizon: int, deadline: float | None,
+              conflicts: int | None = None) -> bool | None:
         self.extend_to(horizon)
         goal = self.goal(horizon)
         tracks = [act.track for act in self.active.values()]
-        answer = self.solver.solve([goal, *tracks], deadline)
+        answer = self.solver.solve([goal, *tracks], deadline, conflicts)
         if answer is False:
             failed = set(self.solver.failed_assumptions())
             core = frozenset(self._track_ids[v] for v in failed if v in self._track_ids)
@@ -199,6 +202,16 @@ class SatSession:
     def last_core(self, horizon: int) -> list[str]:
         cores = [c for c in self._unsat.get(horizon, ()) if c <= set(self.active)]
         return sorted(min(cores, key=len)) if cores else []
+
+    def checker(self) -> PlanChecker:
+        """Checks a sequential plan against the active declarative constraints (raw Z3
+        callbacks cannot be evaluated outside the solver: with any, nothing is dropped)."""
+        grounded = []
+        for act in self.active.values():
+            if act.emitter is None:
+                return PlanChecker(self.task, (), opaque=True)
+            grounded.append(act.emitter.c)
+        return PlanChecker(self.task, grounded)
 
     def helper_index(self) -> dict[tuple[str, tuple[str, ...]], int]:
         """(action name, args) -> action index, for raw Z3 callbacks."""
@@ -263,14 +276,17 @@ class _Z3View:
 class SatPlanner:
     """The ``z3`` and ``pysat`` backends: same encodings, different solvers."""
 
-    def __init__(self, solver: str = "z3", encoding: str = "exists", schedule: str = "linear",
-                 max_horizon: int = 200, mutexes: bool = True) -> None:
+    def __init__(self, solver: str = "z3", encoding: str = "exists", schedule: str = "interleaved",
+                 max_horizon: int = 200, mutexes: bool = True, step: int = 5) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"unknown SAT solver {solver!r}; use one of {sorted(SOLVERS)}")
         if encoding not in ("seq", "exists"):
             raise ValueError(f"unknown encoding {encoding!r}; use 'seq' or 'exists'")
         if max_horizon < 0:
             raise ValueError("max_horizon must be >= 0")
+        if step < 1:
+            raise ValueError("step must be >= 1")
+        self.step = step
         self.name = solver
         self.solver_name = solver
         self.encoding = encoding
@@ -278,7 +294,8 @@ class SatPlanner:
         self.max_horizon = max_horizon
         self.use_mutexes = mutexes
         self.session: SatSession | None = None
-        list(horizons(schedule, 1))  # validate the schedule name now, not mid-search
+        if schedule != "interleaved":
+            list(horizons(schedule, 1))  # validate the schedule name now, not mid-search
 
     def session_for(self, task: GroundTask) -> tuple[SatSession, bool]:
         """The live session of ``task`` (kept from the last call) or a new one."""
@@ -304,40 +321,33 @@ class SatPlanner:
         if session.unreachable:
             return PlanResult(PlanStatus.UNSOLVABLE, reason="the goal is unreachable even when "
                               "delete effects are ignored (relaxed reachability)", stats=stats)
-        solve_s = 0.0
-        status, reason = PlanStatus.UNSOLVABLE_WITHIN_HORIZON, ""
-        diagnostics: dict[str, Any] = {}
-        last = None
-        for horizon in horizons(self.schedule, self.max_horizon):
-            if session.known_unsat(horizon):
-                last = horizon
-                continue
-            if deadline is not None and time.monotonic() > deadline:
-                status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
-                break
+        t0 = time.perf_counter()
+        search = self._interleaved if self.schedule == "interleaved" else self._in_order
+        outcome, horizon, calls = search(session, deadline)
+        solve_s = time.perf_counter() - t0
+        stats.update(variables=session.encoding.vars.count, solver_calls=calls)
+        if outcome == "sat":
             t0 = time.perf_counter()
-            answer = session.solve(horizon, deadline)
-            solve_s += time.perf_counter() - t0
-            calls += 1
-            last = horizon
-            if answer is None:
-                status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
-                break
-            if answer:
-                t0 = time.perf_counter()
-                plan = tuple(task.actions[a] for a in session.plan(horizon))
-                stats["extract_time_s"] = time.perf_counter() - t0
-                stats.update(horizon=horizon, variables=session.encoding.vars.count,
-                             clauses=session.clauses,
-                             encode_time_s=session.encode_s - encode_before,
-                             solve_time_s=solve_s, solver_calls=calls,
-                             search_time_s=time.perf_counter() - start)
-                cost = (sum(a.cost for a in plan) if task.uses_costs else float(len(plan)))
-                return PlanResult(PlanStatus.SOLVED, plan, cost,
-                                  reason=f"plan of {len(plan)} action(s) at horizon {horizon}",
-                                  stats=stats)
+            found = session.plan(horizon)
+            stats["extract_time_s"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            kept = eliminate_actions(task, found, session.checker())
+            stats["eliminate_time_s"] = time.perf_counter() - t0
+            stats["eliminated_actions"] = len(found) - len(kept)
+            plan = tuple(task.actions[a] for a in kept)
+            stats.update(horizon=horizon, clauses=session.clauses,
+                         encode_time_s=session.encode_s - encode_before,
+                         solve_time_s=solve_s, search_time_s=time.perf_counter() - start)
+            cost = (sum(a.cost for a in plan) if task.uses_costs else float(len(plan)))
+            return PlanResult(PlanStatus.SOLVED, plan, cost,
+                              reason=f"plan of {len(plan)} action(s) at horizon {horizon}",
+                              stats=stats)
+        diagnostics: dict[str, Any] = {}
+        if outcome == "timeout":
+            status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
         else:
-            core = session.last_core(self.max_horizon) if last is not None else []
+            status = PlanStatus.UNSOLVABLE_WITHIN_HORIZON
+            core = session.last_core(self.max_horizon)
             records = [describe(session.active[cid].constraint) for cid in core]
             diagnostics = {"horizon": self.max_horizon, "conflicting_constraints": records}
             if records:
@@ -345,18 +355,64 @@ class SatPlanner:
                           f"{', '.join(core)} (unsat core)")
             else:
                 reason = f"no plan within horizon {self.max_horizon}, even without constraints"
-        stats.update(horizon=session.encoding.horizon, variables=session.encoding.vars.count,
-                     clauses=session.clauses, encode_time_s=session.encode_s - encode_before,
-                     solve_time_s=solve_s, solver_calls=calls,
+        stats.update(horizon=session.encoding.horizon, clauses=session.clauses,
+                     encode_time_s=session.encode_s - encode_before, solve_time_s=solve_s,
                      search_time_s=time.perf_counter() - start)
         return PlanResult(status, reason=reason, stats=stats, diagnostics=diagnostics)
 
+    def _in_order(self, session: SatSession, deadline: float | None) -> tuple[str, int, int]:
+        """Linear or geometric: one horizon after the other, each to its answer."""
+        calls = 0
+        horizon = 0
+        for horizon in horizons(self.schedule, self.max_horizon):
+            if session.known_unsat(horizon):
+                continue
+            if deadline is not None and time.monotonic() > deadline:
+                return "timeout", horizon, calls
+            answer = session.solve(horizon, deadline)
+            calls += 1
+            if answer is None:
+                return "timeout", horizon, calls
+            if answer:
+                return "sat", horizon, calls
+        return "unsat", horizon, calls
 
-def z3_planner(encoding: str = "exists", schedule: str = "linear", max_horizon: int = 200,
-               mutexes: bool = True) -> SatPlanner:
-    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes)
+    def _interleaved(self, session: SatSession,
+                     deadline: float | None) -> tuple[str, int, int]:
+        """Rintanen's algorithm B on one solver: several horizons (0, s, 2s, ...) are open at
+        once and share the effort, horizon of rank i getting a conflict budget of
+        ``budget * gamma**i`` per round. A hard unsatisfiable horizon then no longer blocks
+        an easy satisfiable one further out, and everything learned on one horizon's
+        clauses helps the others (they share the solver)."""
+        step, window, gamma, budget = self.step, 8, 0.8, 4000
+        # every horizon below one step (short plans stay short), then every step-th one
+        candidates = sorted(set(range(0, min(step, self.max_horizon + 1)))
+                            | set(range(0, self.max_horizon + 1, step)))
+        if candidates[-1] != self.max_horizon:
+            candidates.append(self.max_horizon)
+        pending = [h for h in candidates if not session.known_unsat(h)]
+        calls = 0
+        last = 0
+        while pending:
+            for rank, horizon in enumerate(list(pending[:window])):
+                if deadline is not None and time.monotonic() > deadline:
+                    return "timeout", horizon, calls
+                last = horizon
+                answer = session.solve(horizon, deadline,
+                                       max(200, int(budget * gamma ** rank)))
+                calls += 1
+                if answer:
+                    return "sat", horizon, calls
+                if answer is False:
+                    pending.remove(horizon)
+        return "unsat", last, calls
 
 
-def pysat_planner(encoding: str = "exists", schedule: str = "linear", max_horizon: int = 200,
-                  mutexes: bool = True) -> SatPlanner:
-    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes)
+def z3_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
+               mutexes: bool = True, step: int = 5) -> SatPlanner:
+    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step)
+
+
+def pysat_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
+                  mutexes: bool = True, step: int = 5) -> SatPlanner:
+    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes, step)

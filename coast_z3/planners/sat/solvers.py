@@ -22,8 +22,10 @@ class SatSolver(Protocol):
     def add(self, clauses: Sequence[Clause], num_vars: int) -> None:
         """Add clauses over variables 1..num_vars (new variables are declared as needed)."""
 
-    def solve(self, assumptions: Sequence[int], deadline: float | None) -> bool | None:
-        """True (sat), False (unsat under the assumptions) or None (time limit reached)."""
+    def solve(self, assumptions: Sequence[int], deadline: float | None,
+              conflicts: int | None = None) -> bool | None:
+        """True (sat), False (unsat under the assumptions) or None (the deadline or the
+        conflict budget was reached first)."""
 
     def true_among(self, variables: Sequence[int]) -> set[int]:
         """Of ``variables``, those true in the last model."""
@@ -91,10 +93,12 @@ class Z3Solver:
             self._bools[var] = ref
         return ref
 
-    def solve(self, assumptions: Sequence[int], deadline: float | None) -> bool | None:
+    def solve(self, assumptions: Sequence[int], deadline: float | None,
+              conflicts: int | None = None) -> bool | None:
         z3 = self._z3
         ms = _remaining_ms(deadline)
         self.solver.set("timeout", ms if ms is not None else 4294967295)
+        self.solver.set("max_conflicts", conflicts if conflicts is not None else 4294967295)
         lits = [self.bool(a) if a > 0 else z3.Not(self.bool(-a)) for a in assumptions]
         answer = self.solver.check(*lits)
         if answer == z3.sat:
@@ -154,10 +158,18 @@ class PySatSolver:
         del num_vars  # PySAT grows its variable set from the clauses
         self.solver.append_formula(clauses)
 
-    def solve(self, assumptions: Sequence[int], deadline: float | None) -> bool | None:
+    def solve(self, assumptions: Sequence[int], deadline: float | None,
+              conflicts: int | None = None) -> bool | None:
         self._model = set()
         assumptions = list(assumptions)
-        if deadline is None:
+        if conflicts is not None:
+            if deadline is not None and time.monotonic() > deadline:
+                return None
+            self.solver.conf_budget(conflicts)
+            answer = self.solver.solve_limited(assumptions=assumptions)
+            if answer is None:
+                return None
+        elif deadline is None:
             answer = self.solver.solve(assumptions=assumptions)
         else:
             budget = self.first_budget
