@@ -335,3 +335,18 @@ def test_pruned_existential_grounding_equals_plain_expansion():
             evaluate(x, state) for x in inv_plain.formulas]
         state = task.apply(rng.choice([a for a in task.actions if task.applicable(a, state)]),
                            state)
+
+
+@pytest.mark.parametrize("solver", ["z3", "pysat"])
+def test_a_changed_constraint_under_the_same_id_is_a_new_constraint(solver):
+    domain, problem = shelf(3, seed=0)
+    task = ground(domain, problem)
+    planner = create_planner(solver, max_horizon=6)
+    c = ConstraintBuilder(domain, problem)
+    c.never(c.fact("holding", "red"), id="x")
+    assert planner.solve(task, c.build()).status is PlanStatus.UNSOLVABLE_WITHIN_HORIZON
+    c = ConstraintBuilder(domain, problem)
+    c.never(c.fact("holding", "b1"), id="x")  # same id, other meaning: must not reuse cores
+    result = planner.solve(task, c.build())
+    assert result.status is PlanStatus.SOLVED and result.stats["constraints_removed"] == 1
+    assert violations(c.build(), task, result.plan) == []

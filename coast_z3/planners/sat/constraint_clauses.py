@@ -79,6 +79,7 @@ class ConstraintClauses:
         self._chains: dict[tuple[frozenset[int], int], list[tuple[int, int]]] = {}
         self._alone: dict[int, tuple[list[int], list[int]]] = {}
         self._support: dict[Formula, frozenset[int]] = {}
+        self._relevant: dict[tuple[frozenset[int], int], list[int]] = {}
 
     # ------------------------------------------------------------------ formulas
     def literal(self, x: Formula, t: int, clauses: list[Clause]) -> int | bool:
@@ -151,6 +152,21 @@ class ConstraintClauses:
         ordered before ``a`` is taken at step ``t`` (None when there is no such action).
         One chain per (fact set, step), shared by every action whose condition reads that
         set (all ``pick(?b, t3)`` share the facts in front of ``t3``)."""
+        key = (facts, a)
+        relevant = self._relevant.get(key)
+        if relevant is None:  # changers before a that the encoding lets share a step with it
+            p = self.position[a]
+            relevant = [b for b in self.changers_of(set(facts))
+                        if self.position[b] < p and not self.enc.never_together(a, b)]
+            self._relevant[key] = relevant
+        if not relevant:
+            return None
+        if len(relevant) <= 2:
+            # few: a direct "not both" per changer is cheaper than the shared chain
+            v = self.enc.vars.new()
+            actions = self.enc.steps[t].actions
+            clauses.extend([-actions[b], v] for b in relevant)
+            return v
         chain = self._chains.get((facts, t))
         if chain is None:
             chain = []

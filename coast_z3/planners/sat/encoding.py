@@ -303,6 +303,8 @@ class Encoding:
                     pairs.update(x for x in local if not exclusive(*x))
                 else:
                     chains.append([(x, x in fs, x in rs) for x in members])
+        self._edges, self._component_of, self.exclusive = edges, component_of, exclusive
+        self._position = position
         return order, sorted(pairs), chains
 
     # ----------------------------------------------------------------- clauses
@@ -485,6 +487,19 @@ class Encoding:
         clauses: list[Clause] = []
         self._implies(clauses, [g], self.steps[t].facts, self.task.goal_pos, self.task.goal_neg)
         return g, clauses
+
+    def never_together(self, a: int, b: int) -> bool:
+        """True when the encoding already keeps ``a`` and ``b`` out of one step (∃-step):
+        their preconditions exclude each other, or they interfere inside one component,
+        where the order admits no pair in which one disables the other after it ran."""
+        if self.semantics != "exists":
+            return a != b
+        if self.exclusive(a, b):
+            return True
+        if self._component_of[a] != self._component_of[b]:
+            return False
+        first, second = (a, b) if self._position[a] < self._position[b] else (b, a)
+        return second in self._edges.get(first, ())  # the earlier would disable the later
 
     @property
     def order(self) -> list[int]:

@@ -76,7 +76,9 @@ class SatSession:
         self.clauses = 0
         self.encode_s = 0.0
         self._goals: dict[int, int] = {}
-        self._unsat: dict[int, list[frozenset[str]]] = {}  # horizon -> cores (constraint ids)
+        # horizon -> unsat cores, as tracking literals: a literal names one activation of a
+        # constraint, so a constraint re-added with other content under the same id is new
+        self._unsat: dict[int, list[frozenset[int]]] = {}
         self._track_ids: dict[int, str] = {}
         self.source: str | None = None
         t0 = time.perf_counter()
@@ -183,9 +185,12 @@ class SatSession:
             self._goals[horizon] = g
         return g
 
+    def _active_tracks(self) -> set[int]:
+        return {act.track for act in self.active.values()}
+
     def known_unsat(self, horizon: int) -> bool:
-        ids = set(self.active)
-        return any(core <= ids for core in self._unsat.get(horizon, ()))
+        tracks = self._active_tracks()
+        return any(core <= tracks for core in self._unsat.get(horizon, ()))
 
     def solve(self, horizon: int, deadline: float | None,
               conflicts: int | None = None) -> bool | None:
@@ -195,13 +200,14 @@ class SatSession:
         answer = self.solver.solve([goal, *tracks], deadline, conflicts)
         if answer is False:
             failed = set(self.solver.failed_assumptions())
-            core = frozenset(self._track_ids[v] for v in failed if v in self._track_ids)
+            core = frozenset(v for v in failed if v in self._track_ids)
             self._unsat.setdefault(horizon, []).append(core)
         return answer
 
     def last_core(self, horizon: int) -> list[str]:
-        cores = [c for c in self._unsat.get(horizon, ()) if c <= set(self.active)]
-        return sorted(min(cores, key=len)) if cores else []
+        tracks = self._active_tracks()
+        cores = [c for c in self._unsat.get(horizon, ()) if c <= tracks]
+        return sorted(self._track_ids[v] for v in min(cores, key=len)) if cores else []
 
     def checker(self) -> PlanChecker:
         """Checks a sequential plan against the active declarative constraints (raw Z3
