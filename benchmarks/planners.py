@@ -64,7 +64,12 @@ def tasks(quick: bool) -> list[dict]:
             out.append({"task": f"shelf-{blocks}" + ("+corridor" if corridor else ""),
                         "family": "shelf", "domain": "shelf", "corridor": corridor,
                         "gen": ["shelf", [blocks], {"seed": 0}]})
-    # the red block reachable: the corridor does not change the plan, only the encoding
+    # the red block reachable: the corridor does not change the plan, only the encoding;
+    # "overhead" rows time both in one process
+    for blocks in ((6,) if quick else (4, 6, 8)):
+        out.append({"task": f"shelf-open-{blocks}-overhead", "family": "overhead",
+                    "domain": "shelf", "overhead": True,
+                    "gen": ["shelf", [blocks], {"seed": 0, "boxed": False}]})
     for blocks in ((6,) if quick else (4, 6, 8)):
         for corridor in (False, True):
             out.append({"task": f"shelf-open-{blocks}" + ("+corridor" if corridor else ""),
@@ -87,7 +92,7 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
     domain_text = classical.domain_text(spec["domain"])
     planner_name, options = BACKENDS[backend]
     best = None
-    for _ in range(3):  # best of 3 when a run is short; one run otherwise
+    for _ in range(5):  # best of 5 when a run is short; one run otherwise
         planner = create_planner(planner_name, **options)
         start = time.perf_counter()
         domain = parse_domain(domain_text)
@@ -100,10 +105,11 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
         result = planner.solve(task, constraints, deadline=time.monotonic() + limit)
         total = time.perf_counter() - start
         if best is None or total < best[0]:
-            best = (total, front, result, planner)
-        if total > 1.0:
+            best = (total, front, result, planner, task, domain, problem, constraints)
+        if total > 0.5:
             break
-    total, front, result, planner = best
+    # the planner's live session belongs to the task object it planned for
+    total, front, result, planner, task, domain, problem, constraints = best
     row = {"task": spec["task"], "family": spec["family"], "backend": backend,
            "status": result.status.json_status, "time_s": total, "parse_ground_s": front,
            "plan_length": len(result.plan) if result.plan is not None else None,
@@ -138,11 +144,45 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
     return row
 
 
+def measure_overhead(spec: dict, backend: str, limit: float, repeats: int = 9) -> dict:
+    """The corridor constraint's cost when it does not change the plan, measured in one
+    process (alternating with and without, best of ``repeats`` each): across processes the
+    same run varies by 30 % here, more than the effect being measured."""
+    from coast_z3.constraints import constraints_from_source
+    from coast_z3.domains import classical
+    from coast_z3.pddl import ground, parse_domain, parse_problem
+    from coast_z3.planners import create_planner
+
+    name, args, kwargs = spec["gen"]
+    problem_text = getattr(classical, name)(*args, **kwargs)
+    domain_text = classical.domain_text(spec["domain"])
+    planner_name, options = BACKENDS[backend]
+    best = {False: float("inf"), True: float("inf")}
+    lengths = {}
+    for _ in range(repeats):
+        for corridor in (False, True):
+            planner = create_planner(planner_name, **options)
+            start = time.perf_counter()
+            domain = parse_domain(domain_text)
+            problem = parse_problem(problem_text, domain)
+            rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+                     if corridor else None)
+            result = planner.solve(ground(domain, problem), rules,
+                                   deadline=time.monotonic() + limit)
+            best[corridor] = min(best[corridor], time.perf_counter() - start)
+            lengths[corridor] = len(result.plan or ())
+    return {"task": spec["task"], "family": "overhead", "backend": backend,
+            "status": "solved", "time_s": best[True], "without_s": best[False],
+            "plan_length": lengths[True], "plan_length_without": lengths[False],
+            "valid": None}
+
+
 # ------------------------------------------------------------------ driver (parent)
 
 
 def _run_child(spec: dict, backend: str, limit: float) -> dict:
-    command = [sys.executable, __file__, "--child", json.dumps(spec), backend, str(limit)]
+    mode = "--child-overhead" if spec.get("overhead") else "--child"
+    command = [sys.executable, __file__, mode, json.dumps(spec), backend, str(limit)]
     try:
         proc = subprocess.run(command, capture_output=True, text=True, timeout=limit * 3 + 30)
     except subprocess.TimeoutExpired:
@@ -184,20 +224,27 @@ def summarise(rows: list[dict]) -> dict:
     for enc in ("seq", "exists"):
         ratios = [_ratio(t(n, f"z3-{enc}"), t(n, f"pysat-{enc}")) for n in names]
         z3_vs_pysat[enc] = [x for x in ratios if x is not None]
-    shelf = [n for n in names if n.startswith("shelf")]
+    shelf = [n for n in names if n.startswith("shelf") and not n.endswith("-overhead")]
     z3_vs_fd = {n: _ratio(t(n, "z3-exists"), t(n, "fd")) for n in shelf}
     front = [r["parse_ground_s"] for r in rows
              if r["task"].startswith("shelf") and r.get("parse_ground_s") is not None]
-    corridor_cost, corridor_overhead = {}, {}
+    corridor_cost = {}
     for n in shelf:
-        if n.endswith("+corridor"):
+        if n.endswith("+corridor") and not n.startswith("shelf-open"):
             base = n.split("+")[0]
-            target = corridor_overhead if base.startswith("shelf-open") else corridor_cost
             for b in ("z3-seq", "z3-exists"):
-                target[f"{base} {b}"] = _ratio(t(n, b), t(base, b))
+                corridor_cost[f"{base} {b}"] = _ratio(t(n, b), t(base, b))
+    corridor_overhead = {f"{r['task']} {r['backend']}": _ratio(r["time_s"], r["without_s"])
+                         for r in rows if r.get("family") == "overhead"
+                         and r.get("without_s") and r["backend"].startswith("z3")}
+    # only replans that found a plan both ways: when the new block leaves no plan, warm and
+    # cold both prove every horizon unsatisfiable and the ratio says nothing about reuse
     replan = {f"{r['task']} {r['backend']}": _ratio(r.get("replan_warm_s"),
                                                      r.get("replan_cold_s"))
-              for r in rows if "replan_warm_s" in r}
+              for r in rows if r.get("replan_status") == ["solved", "solved"]}
+    replan_unsolvable = sorted(f"{r['task']} {r['backend']}" for r in rows
+                               if "replan_status" in r
+                               and r["replan_status"] != ["solved", "solved"])
 
     def median(xs):
         xs = [x for x in xs if x is not None]
@@ -214,6 +261,7 @@ def summarise(rows: list[dict]) -> dict:
         "corridor_overhead_median": median(corridor_overhead.values()),
         "replan_warm_over_cold": replan,
         "replan_warm_over_cold_median": median(replan.values()),
+        "replan_without_plan": replan_unsolvable,
         "shelf_parse_ground_ms_max": max(front) * 1e3 if front else None,
         "invalid_plans": [f"{r['task']} {r['backend']}" for r in rows if r.get("valid") is False],
     }
@@ -227,7 +275,7 @@ def table(rows: list[dict], backends: list[str] | None = None) -> str:
     backends = backends or MAIN_BACKENDS
     names = []
     for r in rows:
-        if r["task"] not in names:
+        if r["task"] not in names and r.get("family") != "overhead":
             names.append(r["task"])
     by = {(r["task"], r["backend"]): r for r in rows}
     lines = ["| task | " + " | ".join(backends) + " |",
@@ -249,9 +297,10 @@ def table(rows: list[dict], backends: list[str] | None = None) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "--child":
+    if argv and argv[0] in ("--child", "--child-overhead"):
         spec, backend, limit = json.loads(argv[1]), argv[2], float(argv[3])
-        print(json.dumps(measure(spec, backend, limit)))
+        run = measure_overhead if argv[0] == "--child-overhead" else measure
+        print(json.dumps(run(spec, backend, limit)))
         return 0
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a subset that runs in ~1 minute")
@@ -279,6 +328,10 @@ def main(argv: list[str] | None = None) -> int:
                 if (spec["task"], backend) in done:
                     continue
                 if backend in SCHEDULE_BACKENDS and spec["family"].startswith("shelf"):
+                    continue
+                if spec.get("overhead") and not backend.startswith(("z3", "pysat")):
+                    continue
+                if spec.get("overhead") and backend in SCHEDULE_BACKENDS:
                     continue
                 row = _run_child(spec, backend, limit)
                 rows.append(row)
