@@ -139,8 +139,12 @@ class GroundBefore:
 GroundConstraint = GroundForbid | GroundInvariant | GroundCount | GroundBefore
 
 
-class _Grounder:
-    def __init__(self, task: GroundTask, source: str | None) -> None:
+class ConstraintGrounder:
+    """Grounds constraints against one task. Keep one per task: its indexes and its cache of
+    ground ``forbid`` conditions (shared by constraints with the same condition, such as the
+    corridor rule for pick and for place) then serve every constraint added later."""
+
+    def __init__(self, task: GroundTask, source: str | None = None) -> None:
         self.task = task
         self.source = source
         self.by_name: dict[str, list[int]] = defaultdict(list)
@@ -148,6 +152,7 @@ class _Grounder:
             self.by_name[action.name].append(i)
         self.objects = {o.name for o in task.objects}
         self.fluent_predicates = {atom.predicate for atom in task.facts}
+        self._when_cache: dict[tuple[Cond, tuple[str, ...]], Formula] = {}
 
     def fail(self, constraint: Constraint, message: str) -> ConstraintError:
         return ConstraintError(f"constraint {constraint.id}: {message}", filename=self.source,
@@ -271,9 +276,9 @@ class _Grounder:
             # the condition depends only on the variables it mentions: ground it once per
             # binding of those (once per tile, not once per block and tile)
             used = sorted(free_variables(constraint.when))
-            cache: dict[tuple[str, ...], Formula] = {}
+            cache = self._when_cache
             for index, binding in self.matches(constraint.action, {}):
-                key = tuple(binding[v] for v in used)
+                key = (constraint.when, tuple(f"{v}={binding[v]}" for v in used))
                 when = cache.get(key)
                 if when is None:
                     when = cache[key] = self.condition(constraint.when, binding)
@@ -307,15 +312,10 @@ class _Grounder:
 
 def ground_constraints(constraints: ConstraintSet, task: GroundTask) -> list[GroundConstraint]:
     """Ground every declarative constraint of the set (callbacks are left to the planner)."""
-    grounder = _Grounder(task, constraints.source)
+    grounder = ConstraintGrounder(task, constraints.source)
     return [grounder.ground(c) for c in constraints.constraints]
 
 
-def ground_constraint(constraint: Constraint, task: GroundTask,
-                      source: str | None = None) -> GroundConstraint:
-    return _Grounder(task, source).ground(constraint)
-
-
 __all__ = ["Formula", "GroundBefore", "GroundConstraint", "GroundCount", "GroundForbid",
-           "GroundInvariant", "evaluate", "facts_of", "f_and", "f_not", "f_or",
-           "ground_constraint", "ground_constraints"]
+           "GroundInvariant", "ConstraintGrounder", "evaluate", "facts_of", "f_and", "f_not",
+           "f_or", "ground_constraints"]

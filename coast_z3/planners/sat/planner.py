@@ -19,7 +19,7 @@ import math
 import time
 from typing import Any
 
-from ...constraints.grounding import ground_constraint
+from ...constraints.grounding import ConstraintGrounder
 from ...constraints.model import Constraint, ConstraintSet, Z3Callback
 from ...errors import PlannerError
 from ...pddl.invariants import mutex_groups
@@ -81,6 +81,7 @@ class SatSession:
         self._unsat: dict[int, list[frozenset[int]]] = {}
         self._track_ids: dict[int, str] = {}
         self.source: str | None = None
+        self._grounder: ConstraintGrounder | None = None
         t0 = time.perf_counter()
         self._add(self.encoding.initial())
         self.encode_s += time.perf_counter() - t0
@@ -130,8 +131,9 @@ class SatSession:
             for t in range(self.encoding.horizon):
                 self._callback(constraint, track, t)
         else:
-            emitter = ConstraintEmitter(self.helper, ground_constraint(
-                constraint, self.task, self.source), track)
+            if self._grounder is None or self._grounder.source != self.source:
+                self._grounder = ConstraintGrounder(self.task, self.source)
+            emitter = ConstraintEmitter(self.helper, self._grounder.ground(constraint), track)
             for t in range(self.encoding.horizon + 1):
                 emitter.state(t, clauses)
                 if t < self.encoding.horizon:
