@@ -80,6 +80,8 @@ class ConstraintClauses:
         self._alone: dict[int, tuple[list[int], list[int]]] = {}
         self._support: dict[Formula, frozenset[int]] = {}
         self._relevant: dict[tuple[frozenset[int], int], list[int]] = {}
+        self._changers_of: dict[frozenset[int], list[int]] = {}
+        self._reads_next: dict[Formula, bool] = {}
 
     # ------------------------------------------------------------------ formulas
     def literal(self, x: Formula, t: int, clauses: list[Clause]) -> int | bool:
@@ -133,17 +135,27 @@ class ConstraintClauses:
                 result.add(f)
         return result
 
+    def reads_next(self, x: Formula) -> bool:
+        cached = self._reads_next.get(x)
+        if cached is None:
+            cached = self._reads_next[x] = bool(facts_of(x, 1))
+        return cached
+
     def support_set(self, x: Formula) -> frozenset[int]:
         cached = self._support.get(x)
         if cached is None:
             cached = self._support[x] = frozenset(self.support(x))
         return cached
 
-    def changers_of(self, facts: set[int]) -> list[int]:
-        acts: set[int] = set()
-        for f in facts:
-            acts.update(self.changers.get(f, ()))
-        return sorted(acts, key=self.position.__getitem__)
+    def changers_of(self, facts: set[int] | frozenset[int]) -> list[int]:
+        key = frozenset(facts)
+        cached = self._changers_of.get(key)
+        if cached is None:
+            acts: set[int] = set()
+            for f in key:
+                acts.update(self.changers.get(f, ()))
+            cached = self._changers_of[key] = sorted(acts, key=self.position.__getitem__)
+        return cached
 
     # ------------------------------------------------------------------ ∃-step helpers
     def changed_before(self, facts: frozenset[int], a: int, t: int,
@@ -156,7 +168,7 @@ class ConstraintClauses:
         relevant = self._relevant.get(key)
         if relevant is None:  # changers before a that the encoding lets share a step with it
             p = self.position[a]
-            relevant = [b for b in self.changers_of(set(facts))
+            relevant = [b for b in self.changers_of(facts)
                         if self.position[b] < p and not self.enc.never_together(a, b)]
             self._relevant[key] = relevant
         if not relevant:
@@ -229,7 +241,7 @@ class ConstraintEmitter:
         h, c = self.h, self.c
         if isinstance(c, GroundInvariant):
             for x in c.formulas:
-                if facts_of(x, 1):
+                if h.reads_next(x):
                     continue  # a transition formula: see transition()
                 lit = h.literal(x, t, clauses)
                 if lit is not True:
@@ -260,7 +272,7 @@ class ConstraintEmitter:
                 self._guard(clauses, [[-actions[a]] + ([] if lit is True else [-lit])])
                 if not h.exists:
                     continue
-                if facts_of(when, 1):
+                if h.reads_next(when):
                     self._guard(clauses, h.alone(a, t, clauses))
                 else:
                     v = h.changed_before(h.support_set(when), a, t, clauses)
@@ -268,7 +280,7 @@ class ConstraintEmitter:
                         self._guard(clauses, [[-actions[a], -v]])
         elif isinstance(c, GroundInvariant):
             for x in c.formulas:
-                reads_next = bool(facts_of(x, 1))
+                reads_next = h.reads_next(x)
                 if reads_next:
                     lit = h.literal(x, t, clauses)
                     if lit is not True:

@@ -490,16 +490,15 @@ class Encoding:
 
     def never_together(self, a: int, b: int) -> bool:
         """True when the encoding already keeps ``a`` and ``b`` out of one step (∃-step):
-        their preconditions exclude each other, or they interfere inside one component,
-        where the order admits no pair in which one disables the other after it ran."""
+        they interfere inside one component, where the order admits no pair in which one
+        disables the other after it ran, or their preconditions exclude each other."""
         if self.semantics != "exists":
             return a != b
-        if self.exclusive(a, b):
-            return True
-        if self._component_of[a] != self._component_of[b]:
-            return False
-        first, second = (a, b) if self._position[a] < self._position[b] else (b, a)
-        return second in self._edges.get(first, ())  # the earlier would disable the later
+        if self._component_of[a] == self._component_of[b]:
+            first, second = (a, b) if self._position[a] < self._position[b] else (b, a)
+            if second in self._edges.get(first, ()):  # the earlier would disable the later
+                return True
+        return self.exclusive(a, b)
 
     @property
     def order(self) -> list[int]:
