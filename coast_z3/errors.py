@@ -103,6 +103,11 @@ class ConstraintError(SourceError):
     location is the line of the offending call in the constraints file."""
 
 
+class StreamError(SourceError):
+    """A stream.pddl file or a stream map is inconsistent: undeclared input, non-conjunctive
+    domain, duplicate name, an output that is also an input, a missing stream_map entry."""
+
+
 class GroundingError(CoastZ3Error):
     """The task cannot be grounded (for example a cost function without a value in ``:init``)."""
 

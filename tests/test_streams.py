@@ -1,0 +1,162 @@
+"""stream.pddl parsing with PDDLStream's checks, and the generator wrappers' semantics."""
+
+from __future__ import annotations
+
+import pytest
+
+from coast_z3.errors import StreamError
+from coast_z3.streams import (
+    WildOutput,
+    empty_gen,
+    fn_from_constant,
+    from_constant,
+    from_fn,
+    from_gen_fn,
+    from_list_fn,
+    from_list_gen_fn,
+    from_sampler,
+    from_test,
+    get_next,
+    negate_test,
+    parse_stream_pddl,
+    universe_test,
+)
+
+STREAMS = """(define (stream tamp)
+  (:stream sample-pose
+    :inputs (?o ?r)
+    :domain (Stackable ?o ?r)
+    :outputs (?p)
+    :certified (and (Pose ?o ?p) (Supported ?o ?p ?r)))
+  (:stream inverse-kinematics
+    :inputs (?o ?p)
+    :domain (Pose ?o ?p)
+    :fluents (AtPose)
+    :outputs (?q ?t)
+    :certified (and (Conf ?q) (Traj ?t) (Kin ?o ?p ?q ?t)))
+  (:stream test-cfree
+    :inputs (?o1 ?p1 ?o2 ?p2)
+    :domain (and (Pose ?o1 ?p1) (Pose ?o2 ?p2))
+    :certified (CFree ?o1 ?p1 ?o2 ?p2))
+  (:function (Distance ?q1 ?q2) (and (Conf ?q1) (Conf ?q2)))
+  (:predicate (TrajCollision ?t ?o2 ?p2) (and (Traj ?t) (Pose ?o2 ?p2)))
+  (:rule :inputs (?o ?p) :domain (Pose ?o ?p) :certified (Graspable ?o)))"""
+
+
+def test_parses_every_declaration_kind():
+    sp = parse_stream_pddl(STREAMS, "stream.pddl")
+    assert sp.name == "tamp"
+    pose, ik, cfree = sp.streams
+    assert pose.inputs == ("?o", "?r") and pose.outputs == ("?p",)
+    assert [str(a) for a in pose.certified] == ["(pose ?o ?p)", "(supported ?o ?p ?r)"]
+    assert ik.fluents == ("atpose",) and cfree.is_test and not pose.is_test
+    assert sp.functions[0].name == "distance" and sp.functions[0].parameters == ("?q1", "?q2")
+    assert sp.predicates[0].name == "trajcollision"
+    assert [str(a) for a in sp.rules[0].certified] == ["(graspable ?o)"]
+    assert pose.line == 2 and sp.functions[0].line == 17
+
+
+BAD = [
+    ("(define (stream s) (:stream a :inputs (?x) :domain (P ?y) :outputs (?z) "
+     ":certified (Q ?x ?z)))", "?y in :domain (p ?y) is not declared in :inputs", 1, 52),
+    ("(define (stream s) (:stream a :inputs (?x) :domain (or (P ?x) (R ?x))))",
+     "must be a conjunction of atoms; 'or'", 1, 52),
+    ("(define (stream s) (:stream a :inputs (?x) :outputs (?x)))",
+     "?x is both an input and an output", 1, 53),
+    ("(define (stream s) (:stream a :inputs (?x) :certified (Q ?x ?w)))",
+     "?w in :certified (q ?x ?w) is neither an input nor an output", 1, 55),
+    ("(define (stream s)\n  (:stream a :inputs (?x))\n  (:stream A :inputs (?x)))",
+     "duplicate name 'A' (first declared on line 2)", 3, 12),
+    ("(define (stream s) (:stream a :inputs (?x) :outputz (?y)))",
+     "unknown keyword ':outputz'", 1, 44),
+    ("(define (stream s) (:stream a :inputs (x)))", "'x' in stream 'a' :inputs is not a "
+     "variable", 1, 40),
+    ("(define (stream s) (:action a))", "unknown declaration ':action'", 1, 20),
+    ("(define (domain s))", "starts with (define (stream NAME)", 1, 1),
+    ("(define (stream s) (:function (Cost ?a) (Conf ?b)))",
+     "?b in its domain (conf ?b) is not one of its parameters", 1, 41),
+    ("(define (stream s) (:stream a :inputs (?x ?x)))", "appears twice", 1, 43),
+]
+
+
+@pytest.mark.parametrize("text,message,line,column", BAD, ids=[b[1][:30] for b in BAD])
+def test_errors_name_file_line_and_column(text, message, line, column):
+    with pytest.raises(StreamError) as info:
+        parse_stream_pddl(text, "stream.pddl")
+    error = info.value
+    assert message in error.message, error.message
+    assert (error.filename, error.line, error.column) == ("stream.pddl", line, column), str(error)
+
+
+def test_stream_map_is_checked():
+    sp = parse_stream_pddl(STREAMS, "stream.pddl")
+    fn = from_fn(lambda *a: None)
+    full = {"sample-pose": fn, "INVERSE-KINEMATICS": fn, "test-cfree": fn, "Distance": fn,
+            "TrajCollision": fn}
+    assert set(sp.check_stream_map(full)) == {n for n in sp.external_names()}
+    missing = dict(full)
+    del missing["test-cfree"]
+    with pytest.raises(StreamError, match="stream 'test-cfree' has no entry") as info:
+        sp.check_stream_map(missing)
+    assert info.value.line == 13
+    with pytest.raises(StreamError, match="undeclared stream.*sample-grasp"):
+        sp.check_stream_map({**full, "sample-grasp": fn})
+    with pytest.raises(StreamError, match="is not callable"):
+        sp.check_stream_map({**full, "distance": 3.0})
+
+
+# ------------------------------------------------------------------ wrappers
+
+
+def _drain(generator, limit=10):
+    out = []
+    for _ in range(limit):
+        values, enumerated = get_next(generator)
+        out.append(values)
+        if enumerated:
+            return out, True
+    return out, False
+
+
+def test_gen_fn_yields_one_tuple_per_call_and_none_is_empty():
+    gen = from_gen_fn(lambda x: iter([(x + 1,), None, (x + 2,)]))(1)
+    assert _drain(gen) == ([[(2,)], [], [(3,)], []], True)
+
+
+def test_list_gen_fn_passes_lists_through():
+    gen = from_list_gen_fn(lambda: iter([[(1,), (2,)], []]))()
+    assert _drain(gen) == ([[(1,), (2,)], [], []], True)
+
+
+def test_fn_and_list_fn_are_enumerated_after_one_call():
+    assert _drain(from_fn(lambda a, b: (a + b,))(1, 2)) == ([[(3,)]], True)
+    assert _drain(from_fn(lambda: None)()) == ([[]], True)
+    assert _drain(from_list_fn(lambda: [(1,), (2,)])()) == ([[(1,), (2,)]], True)
+
+
+def test_tests_constants_and_negation():
+    assert _drain(from_test(lambda x: x > 0)(1)) == ([[()]], True)
+    assert _drain(from_test(lambda x: x > 0)(-1)) == ([[]], True)
+    assert _drain(universe_test()) == ([[()]], True)
+    assert _drain(from_constant((7,))()) == ([[(7,)]], True)
+    assert fn_from_constant(2.5)(1, 2, key=3) == 2.5
+    assert negate_test(lambda x: x > 0)(-1) is True
+    assert _drain(empty_gen()(1)) == ([[]], True)
+
+
+def test_sampler_is_asked_until_max_attempts():
+    calls = []
+
+    def sampler(x):
+        calls.append(x)
+        return (len(calls),)
+
+    gen = from_sampler(sampler, max_attempts=3)(5)
+    assert _drain(gen) == ([[(1,)], [(2,)], [(3,)], []], True) and calls == [5, 5, 5]
+    unbounded, enumerated = _drain(from_sampler(lambda: (0,))(), limit=50)
+    assert not enumerated and len(unbounded) == 50
+
+
+def test_wild_output():
+    out = WildOutput(values=(1,), facts=(("on", "a", "b"),))
+    assert out.values == (1,) and out.facts[0][0] == "on" and WildOutput() == ((), ())
