@@ -160,3 +160,72 @@ def test_sampler_is_asked_until_max_attempts():
 def test_wild_output():
     out = WildOutput(values=(1,), facts=(("on", "a", "b"),))
     assert out.values == (1,) and out.facts[0][0] == "on" and WildOutput() == ((), ())
+
+
+# ------------------------------------------------------------------ optimistic planning
+
+TOY_DOMAIN = """(define (domain toy) (:requirements :strips)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
+               (Contained ?b ?p ?r) (In ?b ?r) (Conf ?q) (Kin ?b ?p ?q))
+  (:action pick :parameters (?b ?p ?q)
+    :precondition (and (AtPose ?b ?p) (HandEmpty) (Kin ?b ?p ?q))
+    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?r ?q)
+    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (Kin ?b ?p ?q))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
+TOY_STREAMS = """(define (stream toy)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream inverse-kinematics :inputs (?b ?p) :domain (Pose ?b ?p)
+    :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?p ?q))))"""
+
+
+def _toy_problem():
+    from coast_z3.streams.language import And, PDDLProblem
+
+    region = (2.0, 3.0)
+    stream_map = {"sample-pose": from_gen_fn(lambda b, r: iter([((r[0] + r[1]) / 2,)])),
+                  "inverse-kinematics": from_fn(lambda b, p: (p + 0.1,))}
+    init = [("Block", "a"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0), ("HandEmpty",),
+            ("Region", region)]
+    return PDDLProblem(TOY_DOMAIN, {"a": "a"}, TOY_STREAMS, stream_map, init,
+                       And(("In", "a", region)))
+
+
+def test_optimistic_plan_and_its_stream_plan():
+    from coast_z3.pddl import ground
+    from coast_z3.planners import PlanStatus, create_planner
+    from coast_z3.streams.optimistic import stream_plan
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(_toy_problem())
+    assert loaded.session.value("a") == "a" and loaded.session.value("v1") == (2.0, 3.0)
+    problem, facts = optimistic_problem(loaded)
+    names = sorted(str(r) for r in facts.results)
+    assert any(r.startswith("inverse-kinematics(a, v0)") for r in names)  # initial pose
+    assert any(r.startswith("sample-pose(a, v1)") for r in names)
+    task = ground(loaded.domain, problem)
+    result = create_planner("pysat", schedule="linear").solve(task)
+    assert result.status is PlanStatus.SOLVED
+    assert [a.name for a in result.plan] == ["pick", "place"]
+    plan = [(a.name, a.args) for a in result.plan]
+    ordered = stream_plan(loaded.domain, plan, facts)
+    kinds = [r.stream.name for r in ordered]
+    # the initial pose needs only its kinematics; the placement needs a pose, then its IK
+    assert kinds.count("sample-pose") == 1 and kinds.count("inverse-kinematics") == 2
+    assert kinds.index("sample-pose") < max(i for i, k in enumerate(kinds)
+                                            if k == "inverse-kinematics")
+    pose = next(r for r in ordered if r.stream.name == "sample-pose")
+    ik_of_pose = next(r for r in ordered if r.inputs == ("a", pose.outputs[0]))
+    assert ordered.index(pose) < ordered.index(ik_of_pose)
+
+
+def test_stream_map_errors_surface_when_loading():
+    from coast_z3.streams.language import PDDLProblem
+    from coast_z3.streams.problem import load
+
+    problem = _toy_problem()
+    broken = PDDLProblem(*problem[:3], {"sample-pose": problem.stream_map["sample-pose"]},
+                         *problem[4:])
+    with pytest.raises(StreamError, match="'inverse-kinematics' has no entry in stream_map"):
+        load(broken)

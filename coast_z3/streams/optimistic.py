@@ -1,0 +1,170 @@
+"""Optimistic stream instantiation and the stream plan of an optimistic task plan.
+
+Optimistic instantiation grows the set of facts level by level: every stream instance whose
+``:domain`` holds for known facts gets fresh optimistic output objects and asserts its
+``:certified`` facts (a test asserts them for its inputs). The task planner plans over these as
+static facts. The *stream plan* of a task plan is the preimage: the stream results whose
+certified facts the plan's preconditions use, closed under the results their domains need, in
+dependency order. Sampling these, in order, is what refinement does.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+
+from ..pddl.model import And, Atom, Condition, Domain, Exists, ForAll, Imply, Not, Or
+from .parser import StreamDecl, StreamPDDL
+from .session import Session
+
+
+@dataclass(frozen=True, slots=True)
+class StreamResult:
+    """One optimistic stream instance: inputs, the outputs it promises, what it certifies."""
+
+    stream: StreamDecl
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    certified: tuple[Atom, ...]
+    domain: tuple[Atom, ...]
+    level: int
+
+    def __str__(self) -> str:
+        return f"{self.stream.name}({', '.join(self.inputs)}) -> ({', '.join(self.outputs)})"
+
+
+@dataclass(frozen=True)
+class OptimisticFacts:
+    results: tuple[StreamResult, ...]
+    facts: frozenset[Atom]  # initial facts and every certified fact
+    certified_by: dict[Atom, StreamResult]
+
+
+def _substitute(atom: Atom, binding: dict[str, str]) -> Atom:
+    return Atom(atom.predicate, tuple(binding.get(a, a) for a in atom.args))
+
+
+def _bindings(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]],
+              binding: dict[str, str]) -> Iterator[dict[str, str]]:
+    """Join the atoms against the known facts (backtracking, most-bound atom first)."""
+    if not atoms:
+        yield binding
+        return
+    first, rest = atoms[0], atoms[1:]
+    for args in index.get(first.predicate, ()):
+        if len(args) != len(first.args):
+            continue
+        new = dict(binding)
+        for term, value in zip(first.args, args):
+            if term.startswith("?"):
+                if new.setdefault(term, value) != value:
+                    break
+            elif term != value:
+                break
+        else:
+            yield from _bindings(rest, index, new)
+
+
+def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
+                max_level: int = 3, max_results: int = 5000) -> OptimisticFacts:
+    """Optimistic stream results up to ``max_level`` rounds (and at most ``max_results``)."""
+    facts: set[Atom] = set(init)
+    index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+    for atom in facts:
+        index[atom.predicate].append(atom.args)
+    results: list[StreamResult] = []
+    certified_by: dict[Atom, StreamResult] = {}
+    seen: set[tuple[str, tuple[str, ...]]] = set()
+    for level in range(max_level):
+        new_results: list[StreamResult] = []
+        for stream in streams.streams:
+            for binding in _bindings(list(stream.domain), index, {}):
+                if any(v not in binding for v in stream.inputs):
+                    continue  # an input no domain atom binds: PDDLStream requires them bound
+                inputs = tuple(binding[v] for v in stream.inputs)
+                key = (stream.name, inputs)
+                if key in seen:
+                    continue
+                seen.add(key)
+                outputs = tuple(session.optimistic(v.lstrip("?")) for v in stream.outputs)
+                full = dict(binding)
+                full.update(zip(stream.outputs, outputs))
+                certified = tuple(_substitute(a, full) for a in stream.certified)
+                domain = tuple(_substitute(a, binding) for a in stream.domain)
+                new_results.append(StreamResult(stream, inputs, outputs, certified, domain,
+                                                level))
+                if len(results) + len(new_results) >= max_results:
+                    break
+        if not new_results:
+            break
+        for result in new_results:
+            for atom in result.certified:
+                if atom not in facts:
+                    facts.add(atom)
+                    index[atom.predicate].append(atom.args)
+                    certified_by[atom] = result
+        results.extend(new_results)
+        if len(results) >= max_results:
+            break
+    return OptimisticFacts(tuple(results), frozenset(facts), certified_by)
+
+
+def _condition_atoms(cond: Condition, binding: dict[str, str], out: list[Atom],
+                     positive: bool = True) -> None:
+    """Ground atoms a condition reads positively (quantified variables are skipped)."""
+    if isinstance(cond, Atom):
+        if positive and not any(a.startswith("?") and a not in binding for a in cond.args):
+            out.append(_substitute(cond, binding))
+    elif isinstance(cond, Not):
+        _condition_atoms(cond.operand, binding, out, not positive)
+    elif isinstance(cond, (And, Or)):
+        for x in cond.operands:
+            _condition_atoms(x, binding, out, positive)
+    elif isinstance(cond, Imply):
+        _condition_atoms(cond.antecedent, binding, out, not positive)
+        _condition_atoms(cond.consequent, binding, out, positive)
+    elif isinstance(cond, (Exists, ForAll)):
+        _condition_atoms(cond.body, binding, out, positive)
+
+
+def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
+                optimistic: OptimisticFacts) -> list[StreamResult]:
+    """The stream results a task plan relies on, each after the results it depends on."""
+    needed: dict[tuple[str, tuple[str, ...]], StreamResult] = {}
+    stack: list[Atom] = []
+    for name, args in plan:
+        action = domain.action(name)
+        if action is None:
+            raise KeyError(f"the plan uses an unknown action {name!r}")
+        binding = {p.name: a for p, a in zip(action.parameters, args)}
+        _condition_atoms(action.precondition, binding, stack)
+    while stack:
+        atom = stack.pop()
+        result = optimistic.certified_by.get(atom)
+        if result is None:
+            continue
+        key = (result.stream.name, result.inputs)
+        if key in needed:
+            continue
+        needed[key] = result
+        stack.extend(result.domain)
+    # producers first: a result comes after every result that made one of its inputs
+    producer = {o: r for r in optimistic.results for o in r.outputs}
+    ordered: list[StreamResult] = []
+    placed: set[tuple[str, tuple[str, ...]]] = set()
+
+    def place(result: StreamResult) -> None:
+        key = (result.stream.name, result.inputs)
+        if key in placed:
+            return
+        for value in result.inputs:
+            made_by = producer.get(value)
+            if made_by is not None and (made_by.stream.name, made_by.inputs) in needed:
+                place(made_by)
+        placed.add(key)
+        ordered.append(result)
+
+    for result in sorted(needed.values(), key=lambda r: (r.level, r.stream.name, r.inputs)):
+        place(result)
+    return ordered
