@@ -258,17 +258,25 @@ class Encoding:
                 edges[a].update(b for b in readers if b != a)
         pre_pos = [set(task.actions[a].pre_pos) for a in range(n)]
         pre_neg = [set(task.actions[a].pre_neg) for a in range(n)]
-        groups = [set().union(*(mutex_of.get(f, set()) for f in pre_pos[a])) if pre_pos[a]
-                  else set() for a in range(n)]
+        # per action, the member of each mutex group its precondition requires (an action
+        # that required two members of one group could never run; it keeps them all)
+        group_members: list[dict[int, int]] = []
+        for a in range(n):
+            required: dict[int, int] = {}
+            for f in pre_pos[a]:
+                for gi in mutex_of.get(f, ()):
+                    required[gi] = f if gi not in required else -1
+            group_members.append(required)
 
         def exclusive(a: int, b: int) -> bool:
             if pre_pos[a] & pre_neg[b] or pre_neg[a] & pre_pos[b]:
                 return True
-            for gi in groups[a] & groups[b]:  # two different members of one mutex group
-                group = self.mutexes[gi]
-                mine = pre_pos[a].intersection(group)
-                theirs = pre_pos[b].intersection(group)
-                if mine and theirs and mine != theirs:
+            mine, theirs = group_members[a], group_members[b]
+            if len(theirs) < len(mine):
+                mine, theirs = theirs, mine
+            for gi, f in mine.items():  # two different members of one mutex group
+                g = theirs.get(gi)
+                if g is not None and g != f and f != -1 and g != -1:
                     return True
             return False
 
