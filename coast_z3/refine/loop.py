@@ -1,0 +1,170 @@
+"""Plan, refine, learn: the ``incremental`` method on one ground optimistic task.
+
+The optimistic task is ground once; its objects are the interned values and the optimistic
+outputs of stream instances. Each iteration asks the planner (the same live SAT session every
+time) for a plan under the constraints learned so far, computes its stream plan, and samples
+it in order, binding optimistic outputs to real values. A stream instance that yields nothing
+within its attempts is a *refinement failure*: the action that first relies on one of its
+certified facts, in the symbolic state where the plan applies it, is blocked (``forbid(action,
+when=that state)``), and the planner is asked again. Success returns the plan over real values.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..constraints.builder import ConstraintBuilder
+from ..constraints.model import ConstraintSet
+from ..pddl.ground import ground
+from ..pddl.model import Atom
+from ..planners import create_planner
+from ..streams.generator import get_next
+from ..streams.language import Action
+from ..streams.optimistic import StreamResult, _condition_atoms, stream_plan
+from ..streams.problem import LoadedProblem, optimistic_problem
+
+
+@dataclass(frozen=True, slots=True)
+class RefinementFailure:
+    """Why a plan did not refine: the stream instance that produced nothing, where it was
+    needed, and the symbolic state there (what the learned block is built from)."""
+
+    stream: str
+    inputs: tuple[Any, ...]
+    step: int
+    action: tuple[str, tuple[str, ...]]
+    state: frozenset[Atom]
+    reason: str
+
+
+@dataclass
+class RefinementResult:
+    plan: list[Action] | None
+    status: str  # "solved", "unsolvable", "timeout", "failure-limit"
+    reason: str
+    failures: list[RefinementFailure] = field(default_factory=list)
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+class _Samplers:
+    """One generator per (stream, real inputs), kept across iterations (no resampling of
+    what already failed or succeeded unless asked for more)."""
+
+    def __init__(self, loaded: LoadedProblem, attempts: int) -> None:
+        self.loaded = loaded
+        self.attempts = attempts
+        self.generators: dict[tuple[str, tuple[str, ...]], Iterator] = {}
+        self.enumerated: set[tuple[str, tuple[str, ...]]] = set()
+        self.outputs: dict[tuple[str, tuple[str, ...]], list[tuple]] = {}
+        self.calls = 0
+        self.time_s = 0.0
+
+    def first(self, stream: str, inputs: tuple[str, ...]) -> tuple | None:
+        """The first output tuple of the instance (drawing up to ``attempts`` times)."""
+        key = (stream, inputs)
+        if self.outputs.get(key):
+            return self.outputs[key][0]
+        if key in self.enumerated:
+            return None
+        generator = self.generators.get(key)
+        if generator is None:
+            fn: Callable = self.loaded.stream_map[stream]
+            values = [self.loaded.session.value(x) for x in inputs]
+            generator = self.generators[key] = iter(fn(*values))
+        start = time.perf_counter()
+        try:
+            for _ in range(self.attempts):
+                self.calls += 1
+                batch, done = get_next(generator)
+                if batch:
+                    self.outputs.setdefault(key, []).extend(tuple(o) for o in batch)
+                    return self.outputs[key][0]
+                if done:
+                    self.enumerated.add(key)
+                    return None
+            return None
+        finally:
+            self.time_s += time.perf_counter() - start
+
+
+def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
+               result: StreamResult) -> int:
+    certified = set(result.certified)
+    for step, (name, args) in enumerate(plan):
+        action = loaded.domain.action(name)
+        atoms: list[Atom] = []
+        _condition_atoms(action.precondition,
+                         {p.name: a for p, a in zip(action.parameters, args)}, atoms)
+        if certified.intersection(atoms):
+            return step
+    return 0
+
+
+def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: float = 60.0,
+                       max_failures: int = 100, attempts: int = 10, max_level: int = 3,
+                       **planner_options: Any) -> RefinementResult:
+    start = time.perf_counter()
+    deadline = time.monotonic() + max_time
+    problem, facts = optimistic_problem(loaded, max_level)
+    task = ground(loaded.domain, problem)
+    task_planner = create_planner(planner, **planner_options)
+    samplers = _Samplers(loaded, attempts)
+    constraints = ConstraintSet()
+    failures: list[RefinementFailure] = []
+    stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
+                             "optimistic_results": len(facts.results)}
+
+    def finish(plan, status, reason):
+        stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
+                     stream_calls=samplers.calls, total_time_s=time.perf_counter() - start,
+                     constraints_learned=len(constraints.constraints))
+        return RefinementResult(plan, status, reason, failures, stats)
+
+    while True:
+        if time.monotonic() > deadline:
+            return finish(None, "timeout", f"time limit of {max_time} s reached")
+        t0 = time.perf_counter()
+        planned = task_planner.solve(task, constraints, deadline=deadline)
+        stats["planning_time_s"] += time.perf_counter() - t0
+        stats["planner_calls"] += 1
+        if not planned.status.solved:
+            return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
+                          else planned.status.json_status,
+                          f"no optimistic plan: {planned.reason}")
+        plan = [(a.name, a.args) for a in planned.plan]
+        bindings: dict[str, str] = {}
+        failed: StreamResult | None = None
+        for result in stream_plan(loaded.domain, plan, facts):
+            inputs = tuple(bindings.get(x, x) for x in result.inputs)
+            outputs = samplers.first(result.stream.name, inputs)
+            if outputs is None or len(outputs) != len(result.outputs):
+                failed = result
+                break
+            for name, value in zip(result.outputs, outputs):
+                bindings[name] = loaded.session.intern(value)
+        if failed is None:
+            real = [Action(name, tuple(loaded.session.value(bindings.get(a, a)) for a in args))
+                    for name, args in plan]
+            return finish(real, "solved", f"plan of {len(real)} action(s) after "
+                          f"{len(failures)} refinement failure(s)")
+        step = _first_use(loaded, plan, failed)
+        state = task.initial_state()
+        for action in planned.plan[:step]:
+            state = task.apply(action, state)
+        symbolic = frozenset(task.facts[f] for f in state if f not in task.derived)
+        failures.append(RefinementFailure(
+            failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
+                                      for x in failed.inputs),
+            step, plan[step], symbolic,
+            f"{failed.stream.name} produced no output for {failed.inputs}"))
+        if len(failures) >= max_failures:
+            return finish(None, "failure-limit", f"{len(failures)} refinement failures")
+        c = ConstraintBuilder(loaded.domain)
+        name, args = plan[step]
+        c.forbid(c.action(name, *args),
+                 when=c.all_of(*(c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str))),
+                 reason=failures[-1].reason, id=f"block-{len(failures)}")
+        constraints = constraints.with_constraints(*c.build().constraints)
