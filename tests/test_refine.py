@@ -78,3 +78,68 @@ def test_failure_limit():
     loaded = load(problem([narrow], [narrow]))
     result = refine_incremental(loaded, "pysat", attempts=3, max_failures=1)
     assert result.status == "failure-limit" and len(result.failures) == 1
+
+
+# ------------------------------------------------------------------ the PDDLStream surface
+
+
+def test_solve_unpacks_like_pddlstream_and_reports_stats():
+    import coast_z3
+
+    narrow, wide = (2.0, 2.5), (5.0, 7.0)
+    solution = coast_z3.solve(problem([narrow, wide], [narrow, wide]), planner="pysat",
+                              max_time=30, unit_costs=True, max_planner_time=10)
+    plan, cost, certificate = solution
+    assert [a.name for a in plan] == ["pick", "place"] and cost == 2.0
+    assert solution.plan is plan and solution.stats["status"] == "solved"
+    assert solution.stats["method"] == "incremental" and solution.stats["planner"] == "pysat"
+    assert ("contained", "a", 6.0, wide) in certificate.preimage_facts
+    assert solution.stats["ignored_options"] == ["max_planner_time", "unit_costs"]
+    for key in ("refinement_failures", "planning_time_s", "sampling_time_s", "total_time_s",
+                "planner_calls", "constraints_learned"):
+        assert key in solution.stats
+    failed = coast_z3.solve(problem([narrow], [narrow]), planner="pysat", max_time=30,
+                            max_failures=2)
+    assert failed.plan is None and failed.cost == coast_z3.INF
+    assert failed.stats["status"] in ("failure-limit", "unsolvable")
+
+
+def test_solve_options_are_checked():
+    import coast_z3
+
+    p = problem([(5.0, 7.0)], [(5.0, 7.0)])
+    with pytest.raises(ValueError, match="method 'coast' is not available yet"):
+        coast_z3.solve(p, method="coast")
+    with pytest.raises(TypeError, match="unexpected keyword.*colour"):
+        coast_z3.solve(p, colour="red")
+    solution = coast_z3.solve(p, planner="ff-astar", max_time=30)  # PDDLStream's FD names
+    assert solution.stats["planner"] == "fd" and solution.stats["planner_mapped_from"]
+    assert solution.plan is not None
+
+
+def test_pddlstream_module_paths_and_alias():
+    import sys
+
+    import coast_z3.compat.pddlstream as compat
+    from coast_z3.compat.pddlstream.language.generator import from_gen_fn as via_path
+
+    assert via_path is from_gen_fn
+    saved = {k: v for k, v in sys.modules.items() if k.split(".")[0] == "pddlstream"}
+    try:
+        for k in saved:
+            del sys.modules[k]
+        compat.alias()
+        from pddlstream.algorithms.focused import solve_focused
+        from pddlstream.algorithms.meta import solve
+        from pddlstream.language.constants import And, PDDLProblem, print_solution
+        from pddlstream.language.stream import StreamInfo
+        from pddlstream.utils import read
+
+        assert callable(solve) and callable(solve_focused) and callable(print_solution)
+        assert And(("a",), ("b",)) == ("and", ("a",), ("b",)) and PDDLProblem._fields[0] == \
+            "domain_pddl"
+        assert StreamInfo(p_success=0.5).p_success == 0.5 and callable(read)
+    finally:
+        for k in [k for k in sys.modules if k.split(".")[0] == "pddlstream"]:
+            del sys.modules[k]
+        sys.modules.update(saved)

@@ -105,14 +105,17 @@ def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
 
 def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: float = 60.0,
                        max_failures: int = 100, attempts: int = 10, max_level: int = 3,
+                       constraints: ConstraintSet | None = None,
                        **planner_options: Any) -> RefinementResult:
+    """Solve ``loaded`` with the ``incremental`` method; ``constraints`` (over the domain's
+    predicates and the problem's objects) are kept from the first plan on."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
     problem, facts = optimistic_problem(loaded, max_level)
     task = ground(loaded.domain, problem)
     task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts)
-    constraints = ConstraintSet()
+    constraints = constraints if constraints is not None else ConstraintSet()
     failures: list[RefinementFailure] = []
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
                              "optimistic_results": len(facts.results)}
@@ -148,6 +151,10 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
         if failed is None:
             real = [Action(name, tuple(loaded.session.value(bindings.get(a, a)) for a in args))
                     for name, args in plan]
+            stats["preimage"] = [
+                (atom.predicate, *(loaded.session.value(bindings.get(a, a)) for a in atom.args))
+                for result in stream_plan(loaded.domain, plan, facts)
+                for atom in result.certified]
             return finish(real, "solved", f"plan of {len(real)} action(s) after "
                           f"{len(failures)} refinement failure(s)")
         step = _first_use(loaded, plan, failed)

@@ -45,13 +45,25 @@ class Certificate(NamedTuple):
     preimage_facts: list
 
 
-class Solution(NamedTuple):
-    """``plan`` is a list of :class:`Action` over real values, or None; ``certificate`` holds
-    the facts the solution relies on (and ``stats`` the run's statistics in coast-z3)."""
+class Solution(tuple):
+    """``(plan, cost, certificate)``, unpacked in three like PDDLStream's; ``plan`` is a list
+    of :class:`Action` over real values, or None. coast-z3 adds ``stats``: planning and
+    sampling time, refinement failures, planner calls, constraints learned, status, reason."""
 
-    plan: list | None
-    cost: float
-    certificate: Any
+    stats: dict
+
+    def __new__(cls, plan: list | None, cost: float, certificate: Any,
+                stats: dict | None = None):
+        self = super().__new__(cls, (plan, cost, certificate))
+        self.stats = dict(stats or {})  # a tuple subclass without __slots__ has a __dict__
+        return self
+
+    plan = property(lambda self: self[0])
+    cost = property(lambda self: self[1])
+    certificate = property(lambda self: self[2])
+
+    def __repr__(self) -> str:
+        return f"Solution(plan={self[0]!r}, cost={self[1]!r}, certificate={self[2]!r})"
 
 
 def And(*expressions) -> tuple:

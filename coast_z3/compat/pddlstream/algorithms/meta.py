@@ -1,0 +1,5 @@
+"""``pddlstream.algorithms.meta``: ``solve`` with PDDLStream's keywords."""
+
+from coast_z3.refine.solve import solve
+
+__all__ = ["solve"]

@@ -1,0 +1,1 @@
+"""``pddlstream.language``."""

@@ -1,0 +1,3 @@
+"""``pddlstream.language.function``."""
+
+from coast_z3.streams.info import FunctionInfo  # noqa: F401

@@ -1,0 +1,81 @@
+"""``solve``: the PDDLStream-compatible entry point of the refinement loop.
+
+Takes a :class:`PDDLProblem` and returns a :class:`Solution` that unpacks like PDDLStream's
+``(plan, cost, certificate)`` and carries ``stats``. PDDLStream's own keywords are accepted so
+that ported code runs unchanged; those that mean something here are mapped, the rest recorded
+in ``stats["ignored_options"]``.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from ..constraints.loader import load_constraints
+from ..constraints.model import ConstraintSet
+from ..errors import UnknownBackend
+from ..planners import backend_info
+from ..streams.language import INF, Certificate, PDDLProblem, Solution
+from ..streams.problem import load
+from .loop import refine_incremental
+
+METHODS = ("incremental",)
+#: Fast Downward search names PDDLStream code passes as ``planner=``: all mean "use FD" here
+FD_SEARCH_NAMES = {"ff-astar", "ff-wastar1", "ff-wastar2", "ff-wastar3", "ff-wastar4",
+                   "ff-eager", "ff-lazy", "ff-ehc", "lmcut-astar", "max-astar", "add-astar",
+                   "dijkstra", "goal-lazy", "ff-astar1", "ff-astar2", "cea-wastar3",
+                   "lama", "lama-first"}
+_PDDLSTREAM_KEYWORDS = {"max_planner_time", "unit_costs", "success_cost", "verbose", "debug",
+                        "stream_info", "initial_complexity", "max_skeletons", "max_iterations",
+                        "search_sample_ratio", "unit_efforts", "effort_weight", "bind",
+                        "max_failures", "visualize", "algorithm", "complexity_step",
+                        "max_complexity", "replan_actions", "use_unique", "max_solutions",
+                        "search_sampling_ratio", "postprocess", "reorder", "simultaneous",
+                        "ground_streams"}
+
+
+def _planner_name(planner: str, stats: dict[str, Any]) -> str:
+    try:
+        backend_info(planner)
+        return planner
+    except UnknownBackend:
+        if planner in FD_SEARCH_NAMES:
+            stats["planner_mapped_from"] = planner
+            return "fd-lama" if planner.startswith("lama") else "fd"
+        raise
+
+
+def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3",
+          constraints: str | os.PathLike | ConstraintSet | None = None,
+          max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
+          **pddlstream_kwargs: Any) -> Solution:
+    """Plan and refine ``problem``; see the module docstring for the keywords."""
+    if method not in METHODS:
+        raise ValueError(f"method {method!r} is not available yet; available: "
+                         f"{', '.join(METHODS)}")
+    stats: dict[str, Any] = {"method": method}
+    name = _planner_name(planner, stats)
+    stats["planner"] = name
+    unknown = sorted(set(pddlstream_kwargs) - _PDDLSTREAM_KEYWORDS)
+    if unknown:
+        raise TypeError(f"solve() got unexpected keyword(s) {', '.join(unknown)}")
+    if "max_planner_time" in pddlstream_kwargs:
+        stats["max_planner_time"] = pddlstream_kwargs["max_planner_time"]
+    stats["ignored_options"] = sorted(pddlstream_kwargs)
+    if "max_failures" in pddlstream_kwargs:
+        max_refinement_failures = int(pddlstream_kwargs["max_failures"])
+    loaded = load(problem, seed=seed)
+    rules = None
+    if isinstance(constraints, ConstraintSet):
+        rules = constraints
+    elif constraints is not None:
+        rules = load_constraints(constraints, loaded.domain)
+    result = refine_incremental(loaded, name, max_time=max_time,
+                                max_failures=max_refinement_failures, constraints=rules)
+    stats.update(result.stats)
+    stats.update(status=result.status, reason=result.reason)
+    if result.plan is None:
+        return Solution(None, INF, Certificate([], []), stats)
+    all_facts = [tuple(f) for f in problem.init] + stats.get("preimage", [])
+    certificate = Certificate(all_facts, stats.get("preimage", []))
+    return Solution(result.plan, float(len(result.plan)), certificate, stats)
