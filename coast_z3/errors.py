@@ -108,6 +108,11 @@ class StreamError(SourceError):
     domain, duplicate name, an output that is also an input, a missing stream_map entry."""
 
 
+class StreamFunctionError(CoastZ3Error):
+    """A stream function raised (reported with the stream's name and inputs); raised only
+    with ``fail_fast``, otherwise the call counts as a failed sample."""
+
+
 class GroundingError(CoastZ3Error):
     """The task cannot be grounded (for example a cost function without a value in ``:init``)."""
 

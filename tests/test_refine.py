@@ -143,3 +143,38 @@ def test_pddlstream_module_paths_and_alias():
         for k in [k for k in sys.modules if k.split(".")[0] == "pddlstream"]:
             del sys.modules[k]
         sys.modules.update(saved)
+
+
+def test_a_raising_stream_is_reported_and_counts_as_a_failed_sample():
+    from coast_z3.errors import StreamFunctionError
+
+    def broken(block, region):
+        raise ValueError("no collision model for this block")
+        yield  # pragma: no cover
+
+    p = problem([(5.0, 7.0)], [(5.0, 7.0)])
+    p = PDDLProblem(p.domain_pddl, p.constant_map, p.stream_pddl,
+                    {**p.stream_map, "sample-pose": from_gen_fn(broken)}, p.init, p.goal)
+    result = refine_incremental(load(p), "pysat", max_horizon=4)
+    assert result.status == "unsolvable" and result.failures
+    error = result.stats["stream_errors"][0]
+    assert error["stream"] == "sample-pose" and "no collision model" in error["error"]
+    assert "(5.0, 7.0)" in error["inputs"]
+    with pytest.raises(StreamFunctionError, match="stream 'sample-pose' raised ValueError"):
+        refine_incremental(load(p), "pysat", fail_fast=True)
+
+
+def test_a_stream_that_never_yields_is_bounded_by_the_time_budget():
+    import time
+
+    def silent(block, region):
+        while True:
+            time.sleep(0.01)
+            yield None
+
+    p = problem([(5.0, 7.0)], [(5.0, 7.0)])
+    p = PDDLProblem(p.domain_pddl, p.constant_map, p.stream_pddl,
+                    {**p.stream_map, "sample-pose": from_gen_fn(silent)}, p.init, p.goal)
+    start = time.monotonic()
+    result = refine_incremental(load(p), "pysat", max_time=0.5, attempts=10**6)
+    assert result.status == "timeout" and time.monotonic() - start < 3

@@ -18,8 +18,10 @@ from typing import Any
 
 from ..constraints.builder import ConstraintBuilder
 from ..constraints.model import ConstraintSet
+from ..errors import StreamFunctionError
 from ..pddl.ground import ground
-from ..pddl.model import Atom
+from ..pddl.model import Atom, Problem, TypedName
+from ..pddl.validate import validate_plan
 from ..planners import create_planner
 from ..streams.generator import get_next
 from ..streams.language import Action
@@ -53,9 +55,13 @@ class _Samplers:
     """One generator per (stream, real inputs), kept across iterations (no resampling of
     what already failed or succeeded unless asked for more)."""
 
-    def __init__(self, loaded: LoadedProblem, attempts: int) -> None:
+    def __init__(self, loaded: LoadedProblem, attempts: int, fail_fast: bool = False,
+                 deadline: float | None = None) -> None:
         self.loaded = loaded
         self.attempts = attempts
+        self.fail_fast = fail_fast
+        self.deadline = deadline
+        self.errors: list[dict[str, Any]] = []
         self.generators: dict[tuple[str, tuple[str, ...]], Iterator] = {}
         self.enumerated: set[tuple[str, tuple[str, ...]]] = set()
         self.outputs: dict[tuple[str, tuple[str, ...]], list[tuple]] = {}
@@ -69,16 +75,23 @@ class _Samplers:
             return self.outputs[key][0]
         if key in self.enumerated:
             return None
-        generator = self.generators.get(key)
-        if generator is None:
-            fn: Callable = self.loaded.stream_map[stream]
-            values = [self.loaded.session.value(x) for x in inputs]
-            generator = self.generators[key] = iter(fn(*values))
+        values = [self.loaded.session.value(x) for x in inputs]
         start = time.perf_counter()
         try:
+            generator = self.generators.get(key)
+            if generator is None:
+                fn: Callable = self.loaded.stream_map[stream]
+                generator = self.generators[key] = iter(fn(*values))
             for _ in range(self.attempts):
+                if self.deadline is not None and time.monotonic() > self.deadline:
+                    return None  # a generator that never yields is bounded by the budget
                 self.calls += 1
                 batch, done = get_next(generator)
+                if batch is None:
+                    batch = []
+                if not isinstance(batch, (list, tuple)):
+                    raise TypeError(f"a stream function must yield lists of output tuples, "
+                                    f"got {type(batch).__name__}")
                 if batch:
                     self.outputs.setdefault(key, []).extend(tuple(o) for o in batch)
                     return self.outputs[key][0]
@@ -86,8 +99,36 @@ class _Samplers:
                     self.enumerated.add(key)
                     return None
             return None
+        except Exception as exc:  # the user's stream code: report it, count a failed sample
+            if self.fail_fast:
+                raise StreamFunctionError(f"stream {stream!r} raised {type(exc).__name__}: "
+                                          f"{exc} on inputs {values!r}") from exc
+            self.errors.append({"stream": stream, "inputs": repr(values),
+                                "error": f"{type(exc).__name__}: {exc}"})
+            self.enumerated.add(key)
+            return None
         finally:
             self.time_s += time.perf_counter() - start
+
+
+def _check_refined(loaded: LoadedProblem, plan, facts, bindings: dict[str, str]) -> None:
+    """Re-check the refined plan with the lifted validator on real facts only: the initial
+    facts plus what the sampled stream results certify, over real objects."""
+    real_facts = set(loaded.init)
+    for result in stream_plan(loaded.domain, plan, facts):
+        for atom in result.certified:
+            real_facts.add(Atom(atom.predicate, tuple(bindings.get(a, a) for a in atom.args)))
+    used = {a for f in real_facts for a in f.args}
+    steps = [(name, tuple(bindings.get(a, a) for a in args)) for name, args in plan]
+    used.update(a for _, args in steps for a in args)
+    constants = {c.name for c in loaded.domain.constants}
+    problem = Problem("refined", loaded.domain.name,
+                      tuple(TypedName(o) for o in sorted(used) if o not in constants),
+                      tuple(sorted(real_facts, key=str)), goal=loaded.goal)
+    check = validate_plan(loaded.domain, problem, steps)
+    if not check.valid:
+        raise RuntimeError(f"internal error: the refined plan does not validate on real "
+                           f"facts: {check.message}")
 
 
 def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
@@ -105,7 +146,7 @@ def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
 
 def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: float = 60.0,
                        max_failures: int = 100, attempts: int = 10, max_level: int = 3,
-                       constraints: ConstraintSet | None = None,
+                       constraints: ConstraintSet | None = None, fail_fast: bool = False,
                        **planner_options: Any) -> RefinementResult:
     """Solve ``loaded`` with the ``incremental`` method; ``constraints`` (over the domain's
     predicates and the problem's objects) are kept from the first plan on."""
@@ -114,7 +155,7 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
     problem, facts = optimistic_problem(loaded, max_level)
     task = ground(loaded.domain, problem)
     task_planner = create_planner(planner, **planner_options)
-    samplers = _Samplers(loaded, attempts)
+    samplers = _Samplers(loaded, attempts, fail_fast, deadline)
     constraints = constraints if constraints is not None else ConstraintSet()
     failures: list[RefinementFailure] = []
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
@@ -122,56 +163,63 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
 
     def finish(plan, status, reason):
         stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
+                     stream_errors=samplers.errors,
                      stream_calls=samplers.calls, total_time_s=time.perf_counter() - start,
                      constraints_learned=len(constraints.constraints))
         return RefinementResult(plan, status, reason, failures, stats)
 
-    while True:
-        if time.monotonic() > deadline:
-            return finish(None, "timeout", f"time limit of {max_time} s reached")
-        t0 = time.perf_counter()
-        planned = task_planner.solve(task, constraints, deadline=deadline)
-        stats["planning_time_s"] += time.perf_counter() - t0
-        stats["planner_calls"] += 1
-        if not planned.status.solved:
-            return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
-                          else planned.status.json_status,
-                          f"no optimistic plan: {planned.reason}")
-        plan = [(a.name, a.args) for a in planned.plan]
-        bindings: dict[str, str] = {}
-        failed: StreamResult | None = None
-        for result in stream_plan(loaded.domain, plan, facts):
-            inputs = tuple(bindings.get(x, x) for x in result.inputs)
-            outputs = samplers.first(result.stream.name, inputs)
-            if outputs is None or len(outputs) != len(result.outputs):
-                failed = result
-                break
-            for name, value in zip(result.outputs, outputs):
-                bindings[name] = loaded.session.intern(value)
-        if failed is None:
-            real = [Action(name, tuple(loaded.session.value(bindings.get(a, a)) for a in args))
-                    for name, args in plan]
-            stats["preimage"] = [
-                (atom.predicate, *(loaded.session.value(bindings.get(a, a)) for a in atom.args))
-                for result in stream_plan(loaded.domain, plan, facts)
-                for atom in result.certified]
-            return finish(real, "solved", f"plan of {len(real)} action(s) after "
-                          f"{len(failures)} refinement failure(s)")
-        step = _first_use(loaded, plan, failed)
-        state = task.initial_state()
-        for action in planned.plan[:step]:
-            state = task.apply(action, state)
-        symbolic = frozenset(task.facts[f] for f in state if f not in task.derived)
-        failures.append(RefinementFailure(
-            failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
-                                      for x in failed.inputs),
-            step, plan[step], symbolic,
-            f"{failed.stream.name} produced no output for {failed.inputs}"))
-        if len(failures) >= max_failures:
-            return finish(None, "failure-limit", f"{len(failures)} refinement failures")
-        c = ConstraintBuilder(loaded.domain)
-        name, args = plan[step]
-        c.forbid(c.action(name, *args),
-                 when=c.all_of(*(c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str))),
-                 reason=failures[-1].reason, id=f"block-{len(failures)}")
-        constraints = constraints.with_constraints(*c.build().constraints)
+    try:
+        while True:
+            if time.monotonic() > deadline:
+                return finish(None, "timeout", f"time limit of {max_time} s reached")
+            t0 = time.perf_counter()
+            planned = task_planner.solve(task, constraints, deadline=deadline)
+            stats["planning_time_s"] += time.perf_counter() - t0
+            stats["planner_calls"] += 1
+            if not planned.status.solved:
+                return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
+                              else planned.status.json_status,
+                              f"no optimistic plan: {planned.reason}")
+            plan = [(a.name, a.args) for a in planned.plan]
+            bindings: dict[str, str] = {}
+            failed: StreamResult | None = None
+            for result in stream_plan(loaded.domain, plan, facts):
+                inputs = tuple(bindings.get(x, x) for x in result.inputs)
+                outputs = samplers.first(result.stream.name, inputs)
+                if outputs is None or len(outputs) != len(result.outputs):
+                    failed = result
+                    break
+                for name, value in zip(result.outputs, outputs):
+                    bindings[name] = loaded.session.intern(value)
+            if failed is None:
+                _check_refined(loaded, plan, facts, bindings)
+
+                def real(terms, bindings=bindings):
+                    return tuple(loaded.session.value(bindings.get(a, a)) for a in terms)
+
+                stats["preimage"] = [(atom.predicate, *real(atom.args))
+                                     for result in stream_plan(loaded.domain, plan, facts)
+                                     for atom in result.certified]
+                refined = [Action(name, real(args)) for name, args in plan]
+                return finish(refined, "solved", f"plan of {len(refined)} action(s) after "
+                              f"{len(failures)} refinement failure(s)")
+            step = _first_use(loaded, plan, failed)
+            state = task.initial_state()
+            for action in planned.plan[:step]:
+                state = task.apply(action, state)
+            symbolic = frozenset(task.facts[f] for f in state if f not in task.derived)
+            failures.append(RefinementFailure(
+                failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
+                                          for x in failed.inputs),
+                step, plan[step], symbolic,
+                f"{failed.stream.name} produced no output for {failed.inputs}"))
+            if len(failures) >= max_failures:
+                return finish(None, "failure-limit", f"{len(failures)} refinement failures")
+            c = ConstraintBuilder(loaded.domain)
+            name, args = plan[step]
+            state_facts = [c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str)]
+            c.forbid(c.action(name, *args), when=c.all_of(*state_facts),
+                     reason=failures[-1].reason, id=f"block-{len(failures)}")
+            constraints = constraints.with_constraints(*c.build().constraints)
+    except KeyboardInterrupt:
+        return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")
