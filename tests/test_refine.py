@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from coast_z3.refine import refine_incremental
-from coast_z3.streams import from_fn, from_gen_fn
+from coast_z3.streams import from_fn, from_gen_fn, from_test
 from coast_z3.streams.language import Or, PDDLProblem
 from coast_z3.streams.problem import load
 
@@ -178,3 +178,48 @@ def test_a_stream_that_never_yields_is_bounded_by_the_time_budget():
     start = time.monotonic()
     result = refine_incremental(load(p), "pysat", max_time=0.5, attempts=10**6)
     assert result.status == "timeout" and time.monotonic() - start < 3
+
+
+# ------------------------------------------------------------------ negated test streams
+
+TAMP_DOMAIN = """(define (domain toy-cfree) (:requirements :strips :derived-predicates)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
+               (Contained ?b ?p ?r) (In ?b ?r) (CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p))
+  (:derived (UnsafePose ?b ?p)
+    (exists (?b2 ?p2) (and (Pose ?b ?p) (Block ?b2) (AtPose ?b2 ?p2)
+                           (not (= ?b ?b2)) (not (CFree ?b ?p ?b2 ?p2)))))
+  (:action pick :parameters (?b ?p)
+    :precondition (and (AtPose ?b ?p) (HandEmpty))
+    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?r)
+    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (not (UnsafePose ?b ?p)))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
+TAMP_STREAMS = """(define (stream toy-cfree)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream test-cfree :inputs (?b ?p ?b2 ?p2) :domain (and (Pose ?b ?p) (Pose ?b2 ?p2))
+    :certified (CFree ?b ?p ?b2 ?p2)))"""
+
+
+def test_negated_test_stream_through_a_derived_predicate():
+    """continuous_tamp's pattern: placing relies on (not (UnsafePose ..)), whose axiom negates
+    the cfree test. Optimistically every test passes; on real values the centre of the goal
+    region is occupied by b, so the first placement fails the test and b must move first."""
+    goal_region, parking = (5.0, 7.0), (10.0, 12.0)
+    stream_map = {
+        "sample-pose": from_gen_fn(lambda b, r: iter([((r[0] + r[1]) / 2,)])),
+        "test-cfree": from_test(lambda b, p, b2, p2: abs(p - p2) >= 1.0),
+    }
+    init = [("Block", "a"), ("Block", "b"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0),
+            ("Pose", "b", 6.0), ("AtPose", "b", 6.0), ("HandEmpty",), ("Region", goal_region),
+            ("Region", parking)]
+    p = PDDLProblem(TAMP_DOMAIN, {"a": "a", "b": "b"}, TAMP_STREAMS, stream_map, init,
+                    ("In", "a", goal_region))
+    result = refine_incremental(load(p), "pysat", max_failures=20)
+    assert result.status == "solved", result.reason
+    names = [(a.name, a.args[0]) for a in result.plan]
+    assert names.index(("pick", "b")) < names.index(("place", "a"))  # b moved out first
+    b_final = [a.args[1] for a in result.plan if a.name == "place" and a.args[0] == "b"][-1]
+    a_final = [a.args[1] for a in result.plan if a.name == "place" and a.args[0] == "a"][-1]
+    assert a_final == 6.0 and abs(a_final - b_final) >= 1.0
+    assert result.failures and result.failures[0].stream == "test-cfree"

@@ -111,11 +111,23 @@ class _Samplers:
             self.time_s += time.perf_counter() - start
 
 
-def _check_refined(loaded: LoadedProblem, plan, facts, bindings: dict[str, str]) -> None:
+def _states(task, plan) -> list[set[Atom]]:
+    """The facts true before each step (and after the last), static ones included."""
+    static = set(task.static_atoms)
+    state = task.initial_state()
+    states = [{task.facts[f] for f in state} | static]
+    for action in plan:
+        state = task.apply(action, state)
+        states.append({task.facts[f] for f in state} | static)
+    return states
+
+
+def _check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
+                   bindings: dict[str, str]) -> None:
     """Re-check the refined plan with the lifted validator on real facts only: the initial
     facts plus what the sampled stream results certify, over real objects."""
     real_facts = set(loaded.init)
-    for result in stream_plan(loaded.domain, plan, facts):
+    for result in ordered:
         for atom in result.certified:
             real_facts.add(Atom(atom.predicate, tuple(bindings.get(a, a) for a in atom.args)))
     used = {a for f in real_facts for a in f.args}
@@ -181,9 +193,11 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
             plan = [(a.name, a.args) for a in planned.plan]
+            states = _states(task, planned.plan)
+            ordered = stream_plan(loaded.domain, plan, facts, states)
             bindings: dict[str, str] = {}
             failed: StreamResult | None = None
-            for result in stream_plan(loaded.domain, plan, facts):
+            for result in ordered:
                 inputs = tuple(bindings.get(x, x) for x in result.inputs)
                 outputs = samplers.first(result.stream.name, inputs)
                 if outputs is None or len(outputs) != len(result.outputs):
@@ -192,14 +206,13 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
                 for name, value in zip(result.outputs, outputs):
                     bindings[name] = loaded.session.intern(value)
             if failed is None:
-                _check_refined(loaded, plan, facts, bindings)
+                _check_refined(loaded, plan, ordered, bindings)
 
                 def real(terms, bindings=bindings):
                     return tuple(loaded.session.value(bindings.get(a, a)) for a in terms)
 
                 stats["preimage"] = [(atom.predicate, *real(atom.args))
-                                     for result in stream_plan(loaded.domain, plan, facts)
-                                     for atom in result.certified]
+                                     for result in ordered for atom in result.certified]
                 refined = [Action(name, real(args)) for name, args in plan]
                 return finish(refined, "solved", f"plan of {len(refined)} action(s) after "
                               f"{len(failures)} refinement failure(s)")

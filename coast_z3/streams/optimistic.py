@@ -128,17 +128,74 @@ def _condition_atoms(cond: Condition, binding: dict[str, str], out: list[Atom],
         _condition_atoms(cond.body, binding, out, positive)
 
 
+class _DerivedSupport:
+    """Which certified facts a precondition relies on through derived predicates, in the
+    state where the action runs. ``(not (UnsafePose ?b ?p))`` with ``UnsafePose`` defined by
+    ``exists ?b2 ?p2: ... (AtPose ?b2 ?p2) (not (CFree ?b ?p ?b2 ?p2))`` relies on ``CFree``
+    holding for every block ``?b2`` at its pose ``?p2`` in that state: those test results
+    join the stream plan and are checked on real values."""
+
+    def __init__(self, domain: Domain, state: set[Atom]) -> None:
+        self.axioms = defaultdict(list)
+        for axiom in domain.axioms:
+            self.axioms[axiom.name].append(axiom)
+        self.state = state
+        self.index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+        for atom in state:
+            self.index[atom.predicate].append(atom.args)
+
+    def walk(self, cond: Condition, binding: dict[str, str], positive: bool,
+             out: list[Atom], depth: int = 0) -> None:
+        if depth > 8:
+            return
+        if isinstance(cond, Atom):
+            if any(a.startswith("?") and a not in binding for a in cond.args):
+                return
+            atom = _substitute(cond, binding)
+            if cond.predicate in self.axioms:
+                for axiom in self.axioms[cond.predicate]:
+                    inner = {p.name: a for p, a in zip(axiom.parameters, atom.args)}
+                    self.walk(axiom.condition, inner, positive, out, depth + 1)
+            elif positive:
+                out.append(atom)
+        elif isinstance(cond, Not):
+            self.walk(cond.operand, binding, not positive, out, depth)
+        elif isinstance(cond, (And, Or)):
+            for x in cond.operands:
+                self.walk(x, binding, positive, out, depth)
+        elif isinstance(cond, Imply):
+            self.walk(cond.antecedent, binding, not positive, out, depth)
+            self.walk(cond.consequent, binding, positive, out, depth)
+        elif isinstance(cond, (Exists, ForAll)):
+            body = cond.body
+            conjuncts = list(body.operands) if isinstance(body, And) else [body]
+            joinable = [c for c in conjuncts if isinstance(c, Atom)
+                        and c.predicate not in self.axioms]
+            names = {v.name for v in cond.variables}
+            # bindings of the quantified variables that the state's facts support
+            for full in _bindings([_substitute(c, binding) for c in joinable], self.index,
+                                  dict(binding)):
+                if names <= set(full):
+                    self.walk(body, full, positive, out, depth + 1)
+
+
 def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
-                optimistic: OptimisticFacts) -> list[StreamResult]:
-    """The stream results a task plan relies on, each after the results it depends on."""
+                optimistic: OptimisticFacts,
+                states: Sequence[set[Atom]] | None = None) -> list[StreamResult]:
+    """The stream results a task plan relies on, each after the results it depends on.
+    With ``states`` (the facts true before each step, static and certified ones included),
+    preconditions over derived predicates contribute the certified facts they rely on."""
     needed: dict[tuple[str, tuple[str, ...]], StreamResult] = {}
     stack: list[Atom] = []
-    for name, args in plan:
+    for step, (name, args) in enumerate(plan):
         action = domain.action(name)
         if action is None:
             raise KeyError(f"the plan uses an unknown action {name!r}")
         binding = {p.name: a for p, a in zip(action.parameters, args)}
         _condition_atoms(action.precondition, binding, stack)
+        if states is not None and domain.axioms:
+            _DerivedSupport(domain, states[step]).walk(action.precondition, binding, True,
+                                                       stack)
     while stack:
         atom = stack.pop()
         result = optimistic.certified_by.get(atom)
