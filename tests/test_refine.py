@@ -223,3 +223,45 @@ def test_negated_test_stream_through_a_derived_predicate():
     a_final = [a.args[1] for a in result.plan if a.name == "place" and a.args[0] == "a"][-1]
     assert a_final == 6.0 and abs(a_final - b_final) >= 1.0
     assert result.failures and result.failures[0].stream == "test-cfree"
+
+
+FLUENT_DOMAIN = """(define (domain toy-fluent) (:requirements :strips)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
+               (Contained ?b ?p ?r) (In ?b ?r) (Placement ?b ?p ?t))
+  (:action pick :parameters (?b ?p)
+    :precondition (and (AtPose ?b ?p) (HandEmpty))
+    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?r ?t)
+    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (Placement ?b ?p ?t))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
+FLUENT_STREAMS = """(define (stream toy-fluent)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream plan-placement :inputs (?b ?p) :domain (Pose ?b ?p) :fluents (AtPose)
+    :outputs (?t) :certified (Placement ?b ?p ?t)))"""
+
+
+def test_fluent_stream_sees_the_state_where_its_action_runs():
+    seen = []
+
+    def plan_placement(block, pose, fluents=()):
+        seen.append(sorted(fluents))
+        others = [p for (_, b, p) in fluents if b != block]
+        if all(abs(pose - p) >= 1.0 for p in others):
+            yield (("trajectory", block, pose),)
+
+    stream_map = {"sample-pose": from_gen_fn(lambda b, r: iter([((r[0] + r[1]) / 2,)])),
+                  "plan-placement": from_gen_fn(plan_placement)}
+    init = [("Block", "a"), ("Block", "b"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0),
+            ("Pose", "b", 6.0), ("AtPose", "b", 6.0), ("HandEmpty",), ("Region", (5.0, 7.0)),
+            ("Region", (10.0, 12.0))]
+    p = PDDLProblem(FLUENT_DOMAIN, {"a": "a", "b": "b"}, FLUENT_STREAMS, stream_map, init,
+                    ("In", "a", (5.0, 7.0)))
+    result = refine_incremental(load(p), "pysat", max_failures=20, attempts=2)
+    assert result.status == "solved", result.reason
+    place_a = [a for a in result.plan if a.name == "place" and a.args[0] == "a"][-1]
+    assert place_a.args[3] == ("trajectory", "a", 6.0)
+    # the stream saw the state: AtPose facts over real values, b no longer at 6.0 in the end
+    assert all(f[0] == "atpose" for state in seen for f in state)
+    assert any(("atpose", "b", 6.0) in state for state in seen)
+    assert result.failures and result.failures[0].stream == "plan-placement"

@@ -62,15 +62,18 @@ class _Samplers:
         self.fail_fast = fail_fast
         self.deadline = deadline
         self.errors: list[dict[str, Any]] = []
-        self.generators: dict[tuple[str, tuple[str, ...]], Iterator] = {}
-        self.enumerated: set[tuple[str, tuple[str, ...]]] = set()
-        self.outputs: dict[tuple[str, tuple[str, ...]], list[tuple]] = {}
+        self.generators: dict[tuple, Iterator] = {}
+        self.enumerated: set[tuple] = set()
+        self.outputs: dict[tuple, list[tuple]] = {}
         self.calls = 0
         self.time_s = 0.0
 
-    def first(self, stream: str, inputs: tuple[str, ...]) -> tuple | None:
-        """The first output tuple of the instance (drawing up to ``attempts`` times)."""
-        key = (stream, inputs)
+    def first(self, stream: str, inputs: tuple[str, ...],
+              fluents: frozenset[Atom] | None = None) -> tuple | None:
+        """The first output tuple of the instance (drawing up to ``attempts`` times). A
+        fluent stream gets ``fluents=``: the state's facts over its declared predicates, as
+        value tuples; each distinct fluent state is its own instance."""
+        key = (stream, inputs) if fluents is None else (stream, inputs, fluents)
         if self.outputs.get(key):
             return self.outputs[key][0]
         if key in self.enumerated:
@@ -81,7 +84,14 @@ class _Samplers:
             generator = self.generators.get(key)
             if generator is None:
                 fn: Callable = self.loaded.stream_map[stream]
-                generator = self.generators[key] = iter(fn(*values))
+                if fluents is None:
+                    generator = iter(fn(*values))
+                else:
+                    value = self.loaded.session.value
+                    facts = [(a.predicate, *(value(x) for x in a.args))
+                             for a in sorted(fluents, key=str)]
+                    generator = iter(fn(*values, fluents=facts))
+                self.generators[key] = generator
             for _ in range(self.attempts):
                 if self.deadline is not None and time.monotonic() > self.deadline:
                     return None  # a generator that never yields is bounded by the budget
@@ -199,7 +209,13 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
             failed: StreamResult | None = None
             for result in ordered:
                 inputs = tuple(bindings.get(x, x) for x in result.inputs)
-                outputs = samplers.first(result.stream.name, inputs)
+                fluents = None
+                if result.stream.fluents:
+                    at = states[_first_use(loaded, plan, result)]
+                    fluents = frozenset(
+                        Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
+                        for a in at if a.predicate in result.stream.fluents)
+                outputs = samplers.first(result.stream.name, inputs, fluents)
                 if outputs is None or len(outputs) != len(result.outputs):
                     failed = result
                     break
