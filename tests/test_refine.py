@@ -265,3 +265,50 @@ def test_fluent_stream_sees_the_state_where_its_action_runs():
     assert all(f[0] == "atpose" for state in seen for f in state)
     assert any(("atpose", "b", 6.0) in state for state in seen)
     assert result.failures and result.failures[0].stream == "plan-placement"
+
+
+def _cfree_problem():
+    goal_region, parking = (5.0, 7.0), (10.0, 12.0)
+    stream_map = {
+        "sample-pose": from_gen_fn(lambda b, r: iter([((r[0] + r[1]) / 2,)])),
+        "test-cfree": from_test(lambda b, p, b2, p2: abs(p - p2) >= 1.0),
+    }
+    init = [("Block", "a"), ("Block", "b"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0),
+            ("Pose", "b", 6.0), ("AtPose", "b", 6.0), ("HandEmpty",), ("Region", goal_region),
+            ("Region", parking)]
+    return PDDLProblem(TAMP_DOMAIN, {"a": "a", "b": "b"}, TAMP_STREAMS, stream_map, init,
+                       ("In", "a", goal_region))
+
+
+def test_viz_coast_revision_hook_gets_the_cached_failures():
+    from coast_z3.constraints import ConstraintBuilder
+    from coast_z3.refine import VizCoastMethod, refine
+
+    loaded = load(_cfree_problem())
+    calls = []
+
+    def revise(failures, constraints):
+        calls.append(([f.stream for f in failures], constraints.ids()))
+        c = ConstraintBuilder(loaded.domain)
+        # what a VLM would write: do not place a while b still sits in the goal region
+        start = loaded.session.intern(6.0)
+        c.forbid(c.action("place", "a"), when=c.fact("atpose", "b", start),
+                 reason="b must be out of the way", id="b-first")
+        return constraints.with_constraints(*c.build().constraints)
+
+    method = VizCoastMethod(feedback_size=1, revise=revise)
+    result = refine(loaded, method, "pysat", max_failures=20)
+    assert result.status == "solved", result.reason
+    assert calls and calls[0][0] == ["test-cfree"] and calls[0][1] == ["tmp-block-1"]
+    assert result.stats["method"] == "viz-coast" and result.stats["revisions"] >= 1
+    names = [(a.name, a.args[0]) for a in result.plan]
+    assert names.index(("pick", "b")) < names.index(("place", "a"))
+
+
+def test_viz_coast_without_a_hook_falls_back_to_permanent_blocks():
+    import coast_z3
+
+    solution = coast_z3.solve(_cfree_problem(), method="viz-coast", planner="pysat",
+                              feedback_size=1, max_time=30)
+    assert solution.plan is not None and solution.stats["method"] == "viz-coast"
+    assert solution.stats["revisions"] == 1

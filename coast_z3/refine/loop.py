@@ -27,6 +27,7 @@ from ..streams.generator import get_next
 from ..streams.language import Action
 from ..streams.optimistic import StreamResult, _condition_atoms, stream_plan
 from ..streams.problem import LoadedProblem, optimistic_problem
+from .methods import IncrementalMethod, Method
 
 
 @dataclass(frozen=True, slots=True)
@@ -166,12 +167,19 @@ def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
     return 0
 
 
-def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: float = 60.0,
-                       max_failures: int = 100, attempts: int = 10, max_level: int = 3,
-                       constraints: ConstraintSet | None = None, fail_fast: bool = False,
-                       **planner_options: Any) -> RefinementResult:
-    """Solve ``loaded`` with the ``incremental`` method; ``constraints`` (over the domain's
-    predicates and the problem's objects) are kept from the first plan on."""
+def refine_incremental(loaded: LoadedProblem, planner: str = "z3",
+                       **options: Any) -> RefinementResult:
+    """Solve ``loaded`` with the ``incremental`` method (see :func:`refine`)."""
+    return refine(loaded, IncrementalMethod(), planner, **options)
+
+
+def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
+           max_time: float = 60.0, max_failures: int = 100, attempts: int = 10,
+           max_level: int = 3, constraints: ConstraintSet | None = None,
+           fail_fast: bool = False, **planner_options: Any) -> RefinementResult:
+    """Plan and refine ``loaded``; ``method`` turns each refinement failure into constraints.
+    ``constraints`` (over the domain's predicates and the problem's objects) hold from the
+    first plan on."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
     problem, facts = optimistic_problem(loaded, max_level)
@@ -181,13 +189,16 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
     constraints = constraints if constraints is not None else ConstraintSet()
     failures: list[RefinementFailure] = []
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
-                             "optimistic_results": len(facts.results)}
+                             "optimistic_results": len(facts.results),
+                             "method": method.name, "constraints_learned": 0}
 
     def finish(plan, status, reason):
         stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
                      stream_errors=samplers.errors,
                      stream_calls=samplers.calls, total_time_s=time.perf_counter() - start,
-                     constraints_learned=len(constraints.constraints))
+                     constraints_at_end=len(constraints.constraints))
+        if hasattr(method, "revisions"):
+            stats["revisions"] = method.revisions
         return RefinementResult(plan, status, reason, failures, stats)
 
     try:
@@ -249,6 +260,7 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "z3", *, max_time: 
             state_facts = [c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str)]
             c.forbid(c.action(name, *args), when=c.all_of(*state_facts),
                      reason=failures[-1].reason, id=f"block-{len(failures)}")
-            constraints = constraints.with_constraints(*c.build().constraints)
+            constraints = method.learn(failures[-1], c.build().constraints[0], constraints)
+            stats["constraints_learned"] += 1
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

@@ -17,9 +17,10 @@ from ..errors import UnknownBackend
 from ..planners import backend_info
 from ..streams.language import INF, Certificate, PDDLProblem, Solution
 from ..streams.problem import load
-from .loop import refine_incremental
+from .loop import refine
+from .methods import IncrementalMethod, VizCoastMethod
 
-METHODS = ("incremental",)
+METHODS = ("incremental", "viz-coast")
 #: Fast Downward search names PDDLStream code passes as ``planner=``: all mean "use FD" here
 FD_SEARCH_NAMES = {"ff-astar", "ff-wastar1", "ff-wastar2", "ff-wastar3", "ff-wastar4",
                    "ff-eager", "ff-lazy", "ff-ehc", "lmcut-astar", "max-astar", "add-astar",
@@ -48,6 +49,7 @@ def _planner_name(planner: str, stats: dict[str, Any]) -> str:
 def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3",
           constraints: str | os.PathLike | ConstraintSet | None = None,
           max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
+          feedback_size: int = 5, revise: Any = None,
           **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords."""
     if method not in METHODS:
@@ -70,8 +72,10 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3"
         rules = constraints
     elif constraints is not None:
         rules = load_constraints(constraints, loaded.domain)
-    result = refine_incremental(loaded, name, max_time=max_time,
-                                max_failures=max_refinement_failures, constraints=rules)
+    chosen = (VizCoastMethod(feedback_size, revise) if method == "viz-coast"
+              else IncrementalMethod())
+    result = refine(loaded, chosen, name, max_time=max_time,
+                    max_failures=max_refinement_failures, constraints=rules)
     stats.update(result.stats)
     stats.update(status=result.status, reason=result.reason)
     if result.plan is None:
