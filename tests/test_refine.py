@@ -289,6 +289,8 @@ def test_viz_coast_revision_hook_gets_the_cached_failures():
 
     def revise(failures, constraints):
         calls.append(([f.stream for f in failures], constraints.ids()))
+        if "b-first" in constraints.ids():
+            return constraints
         c = ConstraintBuilder(loaded.domain)
         # what a VLM would write: do not place a while b still sits in the goal region
         start = loaded.session.intern(6.0)

@@ -25,7 +25,7 @@ from ..pddl.validate import validate_plan
 from ..planners import create_planner
 from ..streams.generator import get_next
 from ..streams.language import Action
-from ..streams.optimistic import StreamResult, _condition_atoms, stream_plan
+from ..streams.optimistic import StreamResult, relied_atoms, stream_plan
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .methods import IncrementalMethod, Method
 
@@ -67,16 +67,22 @@ class _Samplers:
         self.enumerated: set[tuple] = set()
         self.outputs: dict[tuple, list[tuple]] = {}
         self.calls = 0
+        self.discarded = 0
         self.time_s = 0.0
 
+    @staticmethod
+    def key(stream: str, inputs: tuple[str, ...], fluents: frozenset[Atom] | None) -> tuple:
+        return (stream, inputs) if fluents is None else (stream, inputs, fluents)
+
     def first(self, stream: str, inputs: tuple[str, ...],
-              fluents: frozenset[Atom] | None = None) -> tuple | None:
-        """The first output tuple of the instance (drawing up to ``attempts`` times). A
-        fluent stream gets ``fluents=``: the state's facts over its declared predicates, as
-        value tuples; each distinct fluent state is its own instance."""
-        key = (stream, inputs) if fluents is None else (stream, inputs, fluents)
-        if self.outputs.get(key):
-            return self.outputs[key][0]
+              fluents: frozenset[Atom] | None = None, index: int = 0) -> tuple | None:
+        """Output tuple number ``index`` of the instance, drawing (up to ``attempts`` times)
+        until there is one. Outputs are kept: a pose that collides in one state may be fine
+        in the next. A fluent stream gets ``fluents=``: the state's facts over its declared
+        predicates, as value tuples; each distinct fluent state is its own instance."""
+        key = self.key(stream, inputs, fluents)
+        if len(self.outputs.get(key, ())) > index:
+            return self.outputs[key][index]
         if key in self.enumerated:
             return None
         values = [self.loaded.session.value(x) for x in inputs]
@@ -105,7 +111,9 @@ class _Samplers:
                                     f"got {type(batch).__name__}")
                 if batch:
                     self.outputs.setdefault(key, []).extend(tuple(o) for o in batch)
-                    return self.outputs[key][0]
+                    if len(self.outputs[key]) > index:
+                        return self.outputs[key][index]
+                    continue
                 if done:
                     self.enumerated.add(key)
                     return None
@@ -120,6 +128,50 @@ class _Samplers:
             return None
         finally:
             self.time_s += time.perf_counter() - start
+
+
+def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
+          samplers: _Samplers, resamples: int) -> tuple[dict[str, str], StreamResult | None]:
+    """Bind the stream plan's optimistic outputs to real values, in order. When a result
+    fails and one of its inputs was sampled in this pass, the pass is retried with that
+    instance's next output (drawn if needed), up to ``resamples`` times: a colliding pose is
+    a bad sample here, not yet a reason to block the action. Returns the bindings and the
+    result that failed (None: success)."""
+    choice: dict[tuple, int] = {}
+    failed: StreamResult | None = None
+    bindings: dict[str, str] = {}
+    cause: tuple[dict[str, str], StreamResult] | None = None  # the first failure: reported
+    for _ in range(max(1, resamples)):
+        bindings = {}
+        used: dict[str, tuple] = {}  # optimistic output -> the sampler key that bound it
+        failed = None
+        for result in ordered:
+            inputs = tuple(bindings.get(x, x) for x in result.inputs)
+            fluents = None
+            if result.stream.fluents:
+                at = states[_first_use(loaded, plan, result, states)]
+                fluents = frozenset(
+                    Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
+                    for a in at if a.predicate in result.stream.fluents)
+            key = samplers.key(result.stream.name, inputs, fluents)
+            outputs = samplers.first(result.stream.name, inputs, fluents,
+                                     choice.get(key, 0))
+            if outputs is None or len(outputs) != len(result.outputs):
+                failed = result
+                break
+            for name, value in zip(result.outputs, outputs):
+                bindings[name] = loaded.session.intern(value)
+                used[name] = key
+        if failed is None:
+            return bindings, None
+        if cause is None:
+            cause = (bindings, failed)
+        producers = [used[x] for x in failed.inputs if x in used]
+        if not producers:
+            break
+        choice[producers[-1]] = choice.get(producers[-1], 0) + 1  # its next sample
+        samplers.discarded += 1
+    return cause if cause is not None else (bindings, failed)
 
 
 def _states(task, plan) -> list[set[Atom]]:
@@ -155,14 +207,12 @@ def _check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
 
 
 def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
-               result: StreamResult) -> int:
+               result: StreamResult, states: list[set[Atom]]) -> int:
+    """The first step whose precondition relies on a fact the result certifies (directly,
+    or through a derived predicate in the state there)."""
     certified = set(result.certified)
     for step, (name, args) in enumerate(plan):
-        action = loaded.domain.action(name)
-        atoms: list[Atom] = []
-        _condition_atoms(action.precondition,
-                         {p.name: a for p, a in zip(action.parameters, args)}, atoms)
-        if certified.intersection(atoms):
+        if certified.intersection(relied_atoms(loaded.domain, name, args, states[step])):
             return step
     return 0
 
@@ -195,7 +245,8 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
     def finish(plan, status, reason):
         stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
                      stream_errors=samplers.errors,
-                     stream_calls=samplers.calls, total_time_s=time.perf_counter() - start,
+                     stream_calls=samplers.calls, samples_discarded=samplers.discarded,
+                     total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))
         if hasattr(method, "revisions"):
             stats["revisions"] = method.revisions
@@ -216,22 +267,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
             plan = [(a.name, a.args) for a in planned.plan]
             states = _states(task, planned.plan)
             ordered = stream_plan(loaded.domain, plan, facts, states)
-            bindings: dict[str, str] = {}
-            failed: StreamResult | None = None
-            for result in ordered:
-                inputs = tuple(bindings.get(x, x) for x in result.inputs)
-                fluents = None
-                if result.stream.fluents:
-                    at = states[_first_use(loaded, plan, result)]
-                    fluents = frozenset(
-                        Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
-                        for a in at if a.predicate in result.stream.fluents)
-                outputs = samplers.first(result.stream.name, inputs, fluents)
-                if outputs is None or len(outputs) != len(result.outputs):
-                    failed = result
-                    break
-                for name, value in zip(result.outputs, outputs):
-                    bindings[name] = loaded.session.intern(value)
+            bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts)
             if failed is None:
                 _check_refined(loaded, plan, ordered, bindings)
 
@@ -243,7 +279,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
                 refined = [Action(name, real(args)) for name, args in plan]
                 return finish(refined, "solved", f"plan of {len(refined)} action(s) after "
                               f"{len(failures)} refinement failure(s)")
-            step = _first_use(loaded, plan, failed)
+            step = _first_use(loaded, plan, failed, states)
             state = task.initial_state()
             for action in planned.plan[:step]:
                 state = task.apply(action, state)

@@ -179,6 +179,21 @@ class _DerivedSupport:
                     self.walk(body, full, positive, out, depth + 1)
 
 
+def relied_atoms(domain: Domain, name: str, args: Sequence[str],
+                 state: set[Atom] | None = None) -> list[Atom]:
+    """The ground atoms an action's precondition relies on being true: its positive atoms
+    and, given the state, what its derived preconditions need there."""
+    action = domain.action(name)
+    if action is None:
+        raise KeyError(f"the plan uses an unknown action {name!r}")
+    binding = {p.name: a for p, a in zip(action.parameters, args)}
+    atoms: list[Atom] = []
+    _condition_atoms(action.precondition, binding, atoms)
+    if state is not None and domain.axioms:
+        _DerivedSupport(domain, state).walk(action.precondition, binding, True, atoms)
+    return atoms
+
+
 def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
                 optimistic: OptimisticFacts,
                 states: Sequence[set[Atom]] | None = None) -> list[StreamResult]:
@@ -188,14 +203,8 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
     needed: dict[tuple[str, tuple[str, ...]], StreamResult] = {}
     stack: list[Atom] = []
     for step, (name, args) in enumerate(plan):
-        action = domain.action(name)
-        if action is None:
-            raise KeyError(f"the plan uses an unknown action {name!r}")
-        binding = {p.name: a for p, a in zip(action.parameters, args)}
-        _condition_atoms(action.precondition, binding, stack)
-        if states is not None and domain.axioms:
-            _DerivedSupport(domain, states[step]).walk(action.precondition, binding, True,
-                                                       stack)
+        stack.extend(relied_atoms(domain, name, args,
+                                  None if states is None else states[step]))
     while stack:
         atom = stack.pop()
         result = optimistic.certified_by.get(atom)

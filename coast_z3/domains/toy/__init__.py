@@ -1,0 +1,124 @@
+"""A continuous toy world without PyBullet: blocks of different widths on a line.
+
+The gripper takes a block and puts it down anywhere it fits; blocks may not overlap. The red
+block must go into the goal region, which another block (``b1``) occupies: every pose sampled
+there collides, so a plan that does not move ``b1`` first fails to refine. That is a real
+refinement failure, found by sampling and collision checking (numpy), not scripted.
+
+``problem(n, seed)`` builds the PDDLStream problem with ``n`` blocks (2..8: the red one, the
+blocker and clutter on the table); ``REFERENCE_CONSTRAINTS`` is the constraints file a person
+(or a VLM) would write for it; ``blocksworld(n, seed)`` is a PDDLStream-style blocksworld with
+no streams at all.
+"""
+
+from __future__ import annotations
+
+from ...streams.generator import from_gen_fn, from_test
+from ...streams.language import PDDLProblem
+
+DOMAIN = """(define (domain toy-line) (:requirements :strips :derived-predicates :equality)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
+               (Contained ?b ?p ?r) (In ?b ?r) (CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p))
+  (:derived (UnsafePose ?b ?p)
+    (exists (?b2 ?p2) (and (Pose ?b ?p) (Block ?b2) (AtPose ?b2 ?p2)
+                           (not (= ?b ?b2)) (not (CFree ?b ?p ?b2 ?p2)))))
+  (:action pick :parameters (?b ?p)
+    :precondition (and (AtPose ?b ?p) (HandEmpty))
+    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?r)
+    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (not (UnsafePose ?b ?p)))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
+
+STREAMS = """(define (stream toy-line)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream test-cfree :inputs (?b ?p ?b2 ?p2) :domain (and (Pose ?b ?p) (Pose ?b2 ?p2))
+    :certified (CFree ?b ?p ?b2 ?p2)))"""
+
+REFERENCE_CONSTRAINTS = '''"""Toy line: the goal region is full while another block sits in it."""
+VERSION = 1
+
+
+def constraints(c):
+    c.forbid(c.action("place", b="?b", r="goal"),
+             when=c.exists("?o ?q", c.fact("atpose", "?o", "?q")
+                           & c.fact("contained", "?o", "?q", "goal") & ~c.equal("?o", "?b")),
+             reason="the goal region is occupied", id="goal-occupied")
+'''
+
+TABLE = (0.0, 20.0)
+GOAL = (12.0, 14.0)
+
+
+def _widths(n: int, rng) -> dict[str, float]:
+    widths = {"red": 1.0, "b1": 1.8}
+    for i in range(2, n):
+        widths[f"b{i}"] = float(rng.uniform(0.6, 1.2))
+    return widths
+
+
+def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
+    import numpy as np
+
+    if not 2 <= n <= 8:
+        raise ValueError("the toy line holds 2 to 8 blocks")
+    rng = np.random.default_rng(seed)
+    widths = _widths(n, rng)
+    # initial poses: red at 2, the blocker centred in the goal, clutter spaced on the table
+    poses = {"red": 2.0, "b1": 13.0}
+    x = 4.0
+    for name in widths:
+        if name not in poses:
+            poses[name] = x
+            x += 1.5
+    regions = {"table": TABLE, "goal": GOAL}
+
+    def contained(block: str, pose: float, region: tuple[float, float]) -> bool:
+        half = widths[block] / 2
+        return region[0] <= pose - half and pose + half <= region[1]
+
+    def sample_pose(block, region):
+        low, high = region[0] + widths[block] / 2, region[1] - widths[block] / 2
+        while True:
+            if high < low:
+                yield None
+            else:
+                yield (round(float(rng.uniform(low, high)), 3),)
+
+    def cfree(block, pose, other, other_pose):
+        return abs(pose - other_pose) >= (widths[block] + widths[other]) / 2
+
+    init = [("HandEmpty",)]
+    for name in ("table", "goal"):
+        init.append(("Region", regions[name]))
+    for block, pose in poses.items():
+        init += [("Block", block), ("Pose", block, pose), ("AtPose", block, pose)]
+        init += [("Contained", block, pose, r) for r in regions.values()
+                 if contained(block, pose, r)]
+    stream_map = {"sample-pose": from_gen_fn(sample_pose), "test-cfree": from_test(cfree)}
+    constant_map = {name: name for name in widths} | regions
+    return PDDLProblem(DOMAIN, constant_map, STREAMS, stream_map, init, ("In", "red", GOAL))
+
+
+BLOCKSWORLD = """(define (domain pddlstream-blocks) (:requirements :strips)
+  (:predicates (on ?x ?y) (ontable ?x) (clear ?x) (handempty) (holding ?x))
+  (:action pick-up :parameters (?x)
+    :precondition (and (clear ?x) (ontable ?x) (handempty))
+    :effect (and (holding ?x) (not (ontable ?x)) (not (clear ?x)) (not (handempty))))
+  (:action put-down :parameters (?x) :precondition (holding ?x)
+    :effect (and (ontable ?x) (clear ?x) (handempty) (not (holding ?x))))
+  (:action stack :parameters (?x ?y) :precondition (and (holding ?x) (clear ?y))
+    :effect (and (on ?x ?y) (clear ?x) (handempty) (not (holding ?x)) (not (clear ?y))))
+  (:action unstack :parameters (?x ?y) :precondition (and (on ?x ?y) (clear ?x) (handempty))
+    :effect (and (holding ?x) (clear ?y) (not (on ?x ?y)) (not (clear ?x))
+                 (not (handempty)))))"""
+
+
+def blocksworld(n: int = 4, seed: int = 0) -> PDDLProblem:
+    """A PDDLStream problem with no streams: a tower of n blocks to reverse."""
+    del seed  # deterministic; kept for the benchmark's uniform signature
+    names = [f"block{i}" for i in range(n)]
+    init = [("handempty",), ("ontable", names[0]), ("clear", names[-1])]
+    init += [("on", upper, lower) for lower, upper in zip(names, names[1:])]
+    goal = ("and", *[("on", lower, upper) for lower, upper in zip(names, names[1:])])
+    return PDDLProblem(BLOCKSWORLD, {}, None, {}, init, goal)
