@@ -335,6 +335,56 @@ class _Grounder:
                 full.update(zip((p.name for p in free), values))
                 yield full
 
+    def _existential(self, cond: Exists, binding: dict[str, str]) -> Iterator[dict[str, str]]:
+        """Bindings of an existential's variables that can make its body true: the body's
+        positive top-level atoms are joined against the reached atoms (a false one makes the
+        body false, relaxed or ground), and only variables no such atom mentions are
+        enumerated over their type. ``exists ?b2 ?p2 (AtPose ?b2 ?p2) ...`` then costs the
+        AtPose atoms, not objects squared."""
+        body = cond.body
+        conjuncts = body.operands if type(body) is And else (body,)
+        names = {v.name for v in cond.variables}
+        join = [c for c in conjuncts if type(c) is Atom
+                and any(t in names for t in c.args)]
+        if not join:
+            yield from self._quantified(cond.variables, binding)
+            return
+        types = {v.name: v.types for v in cond.variables}
+        reached, by_predicate = self.reached, self.by_predicate
+
+        def extend(index: int, current: dict[str, str]) -> Iterator[dict[str, str]]:
+            if index == len(join):
+                yield current
+                return
+            atom = join[index]
+            if all(not t.startswith("?") or t in current for t in atom.args):
+                if (atom.predicate, tuple(current.get(t, t) for t in atom.args)) in reached:
+                    yield from extend(index + 1, current)
+                return
+            for candidate in list(by_predicate.get(atom.predicate, ())):
+                new = dict(current)
+                for term, value in zip(atom.args, candidate):
+                    if term.startswith("?"):
+                        bound = new.get(term)
+                        if bound is None:
+                            if term not in types or not self.has_type(value, types[term]):
+                                break
+                            new[term] = value
+                        elif bound != value:
+                            break
+                    elif term != value:
+                        break
+                else:
+                    yield from extend(index + 1, new)
+
+        rest = tuple(v for v in cond.variables
+                     if not any(v.name in c.args for c in join))
+        for found in extend(0, dict(binding)):
+            if rest:
+                yield from self._quantified(rest, found)
+            else:
+                yield found
+
     def _quantified(self, variables: tuple[TypedName, ...],
                     binding: dict[str, str]) -> Iterator[dict[str, str]]:
         domains = [self.objects_of(v.types) for v in variables]
@@ -369,7 +419,7 @@ class _Grounder:
         if kind is Falsity:
             return False
         if kind is Exists:
-            return any(self.holds(cond.body, b) for b in self._quantified(cond.variables, binding))
+            return any(self.holds(cond.body, b) for b in self._existential(cond, binding))
         if kind is ForAll:
             return all(self.holds(cond.body, b) for b in self._quantified(cond.variables, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")
@@ -405,7 +455,7 @@ class _Grounder:
                             for b in self._quantified(cond.variables, binding))
         if kind is Exists:
             return _disjoin(self.instantiate(cond.body, b)
-                            for b in self._quantified(cond.variables, binding))
+                            for b in self._existential(cond, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")
 
     # pass 2: relaxed reachability -----------------------------------------------------------

@@ -148,6 +148,55 @@ class _Evaluator:
     def set_state(self, state: frozenset[Atom]) -> None:
         self.state = state
         self._derived = None
+        self._index: dict[str, list[tuple[str, ...]]] | None = None
+
+    def _by_predicate(self) -> dict[str, list[tuple[str, ...]]]:
+        if getattr(self, "_index", None) is None:
+            index: dict[str, list[tuple[str, ...]]] = {}
+            for atom in self.state:
+                index.setdefault(atom.predicate, []).append(atom.args)
+            self._index = index
+        return self._index  # type: ignore[return-value]
+
+    def supported_bindings(self, variables: Sequence[TypedName], body: Condition,
+                           binding: dict[str, str]) -> Iterator[dict[str, str]]:
+        """The bindings of ``variables`` under which ``body`` can be true: those that make
+        its positive top-level atoms over basic predicates true in the state (a false one
+        makes a conjunction false), the other variables enumerated over their types. The
+        same answers as :meth:`bindings`, without the cross product."""
+        conjuncts = body.operands if isinstance(body, And) else (body,)
+        names = {v.name for v in variables}
+        join = [c for c in conjuncts if isinstance(c, Atom)
+                and c.predicate not in self.derived_names and any(t in names for t in c.args)]
+        if not join:
+            yield from self.bindings(variables, binding)
+            return
+        types = {v.name: v.types for v in variables}
+        index = self._by_predicate()
+
+        def extend(i: int, current: dict[str, str]) -> Iterator[dict[str, str]]:
+            if i == len(join):
+                yield current
+                return
+            atom = join[i]
+            for candidate in index.get(atom.predicate, ()):
+                if len(candidate) != len(atom.args):
+                    continue
+                new = dict(current)
+                for term, value in zip(atom.args, candidate):
+                    bound = new.get(term) if term.startswith("?") else term
+                    if bound is None:
+                        if term not in types or not self.is_instance(value, types[term]):
+                            break
+                        new[term] = value
+                    elif bound != value:
+                        break
+                else:
+                    yield from extend(i + 1, new)
+
+        rest = [v for v in variables if not any(v.name in c.args for c in join)]
+        for found in extend(0, dict(binding)):
+            yield from (self.bindings(rest, found) if rest else iter([found]))
 
     def derived(self) -> set[Atom]:
         if self._derived is None:
@@ -158,7 +207,8 @@ class _Evaluator:
                 while changed:
                     changed = False
                     for axiom in self.axioms_by_stratum[stratum]:
-                        for binding in self.bindings(axiom.parameters, {}):
+                        for binding in self.supported_bindings(axiom.parameters,
+                                                               axiom.condition, {}):
                             head = Atom(axiom.name, tuple(binding[p.name]
                                                           for p in axiom.parameters))
                             if head not in derived and self.truth(axiom.condition, binding):
@@ -187,7 +237,8 @@ class _Evaluator:
             return not self.truth(cond.antecedent, binding) or self.truth(cond.consequent,
                                                                           binding)
         if isinstance(cond, Exists):
-            return any(self.truth(cond.body, b) for b in self.bindings(cond.variables, binding))
+            return any(self.truth(cond.body, b)
+                       for b in self.supported_bindings(cond.variables, cond.body, binding))
         if isinstance(cond, ForAll):
             return all(self.truth(cond.body, b) for b in self.bindings(cond.variables, binding))
         if isinstance(cond, Truth):

@@ -1,0 +1,113 @@
+"""Refinement benchmark: the toy line world with 2..8 blocks, every method, one run.
+
+    python benchmarks/refinement.py [--quick] [--planner z3|pysat] [--seeds N] [--out FILE.jsonl]
+
+For each size, seed and method (``incremental``; ``viz-coast`` with the toy's reference
+constraints file, standing in for a VLM-written one) it records success, refinement failures,
+task-planning time, sampling time and total time. Rows are appended to the JSONL file as they
+finish and a rerun with the same ``--out`` skips them (resume). The table gives medians per
+size; the comparison that matters is within a row: refinement failures and planning time of
+``viz-coast`` against ``incremental`` in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+METHODS = ("incremental", "viz-coast")
+
+
+def run_one(n: int, seed: int, method: str, planner: str, max_time: float,
+            rules_path: str) -> dict:
+    import coast_z3
+    from coast_z3.domains import toy
+
+    solution = coast_z3.solve(toy.problem(n, seed), method=method, planner=planner,
+                              max_time=max_time,
+                              constraints=rules_path if method == "viz-coast" else None)
+    s = solution.stats
+    return {"blocks": n, "seed": seed, "method": method, "planner": planner,
+            "solved": solution.plan is not None, "status": s["status"],
+            "refinement_failures": s["refinement_failures"],
+            "planning_time_s": s["planning_time_s"], "sampling_time_s": s["sampling_time_s"],
+            "total_time_s": s["total_time_s"], "planner_calls": s["planner_calls"],
+            "plan_length": len(solution.plan) if solution.plan else None}
+
+
+def _load(path: Path) -> list[dict]:
+    rows = []
+    if path.exists():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    sizes = sorted({r["blocks"] for r in rows})
+    lines = ["| blocks | " + " | ".join(f"{m}: solved, failures, plan s, total s"
+                                         for m in METHODS) + " |",
+             "|---:|" + "---|" * len(METHODS)]
+    for n in sizes:
+        cells = []
+        for m in METHODS:
+            rs = [r for r in rows if r["blocks"] == n and r["method"] == m]
+            if not rs:
+                cells.append("")
+                continue
+            solved = sum(r["solved"] for r in rs)
+            med = lambda k, rs=rs: statistics.median(r[k] for r in rs)  # noqa: E731
+            cells.append(f"{solved}/{len(rs)}, {med('refinement_failures'):g}, "
+                         f"{med('planning_time_s'):.2f}, {med('total_time_s'):.2f}")
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="sizes 2-4, one seed")
+    parser.add_argument("--planner", default="z3")
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--max-time", type=float, default=120.0)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    from coast_z3.domains import toy
+
+    sizes = range(2, 5) if args.quick else range(2, 9)
+    seeds = range(1 if args.quick else args.seeds)
+    out = Path(args.out) if args.out else Path(tempfile.gettempdir()) / (
+        f"coast-z3-refinement-{os.getpid()}.jsonl")
+    rows = _load(out)
+    done = {(r["blocks"], r["seed"], r["method"], r["planner"]) for r in rows}
+    with tempfile.TemporaryDirectory() as tmp:
+        rules = Path(tmp) / "toy_rules.py"
+        rules.write_text(toy.REFERENCE_CONSTRAINTS, encoding="utf-8")
+        with out.open("a", encoding="utf-8") as sink:
+            for n in sizes:
+                for seed in seeds:
+                    for method in METHODS:
+                        if (n, seed, method, args.planner) in done:
+                            continue
+                        row = run_one(n, seed, method, args.planner, args.max_time,
+                                      str(rules))
+                        rows.append(row)
+                        sink.write(json.dumps(row) + "\n")
+                        sink.flush()
+                        print(f"{n} blocks seed {seed} {method:>11}: {row['status']}, "
+                              f"{row['refinement_failures']} failures, "
+                              f"{row['total_time_s']:.2f} s", file=sys.stderr)
+    print(table([r for r in rows if r["planner"] == args.planner]))
+    print(f"\nrows: {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
