@@ -164,6 +164,68 @@ def cmd_validate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- list-backends
 
 
+# --------------------------------------------------------------------------- solve
+
+SOLVE_DOMAINS = ("toy",)  # the PyBullet domains (shelf, packing, cooking) come with their issue
+
+
+def _readable(value: Any) -> Any:
+    """A plan argument as JSON: numbers and strings as they are, sequences as lists."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, (tuple, list)):
+        return [_readable(v) for v in value]
+    tolist = getattr(value, "tolist", None)
+    return tolist() if callable(tolist) else str(value)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    """One TAMP problem of a bundled domain with the refinement loop."""
+    from .errors import CoastZ3Error
+
+    if args.domain not in SOLVE_DOMAINS:
+        raise CoastZ3Error(f"unknown domain {args.domain!r} for solve; available: "
+                           f"{', '.join(SOLVE_DOMAINS)}")
+    from .domains import toy
+    from .refine.solve import solve
+
+    try:
+        index = int(args.problem)
+    except ValueError:
+        raise CoastZ3Error(f"--problem is an index 0-29 of the {args.domain} benchmark set "
+                           f"(a problem file is not supported for {args.domain})") from None
+    try:
+        problem = toy.benchmark_problem(index)
+    except ValueError as error:
+        raise CoastZ3Error(str(error)) from None
+    start = time.perf_counter()
+    solution = solve(problem, method=args.method, planner=args.planner,
+                     constraints=args.constraints, max_time=args.time_limit or 600.0,
+                     seed=args.seed)
+    total = time.perf_counter() - start
+    s = solution.stats
+    stats = {"refinement_failures": s.get("refinement_failures", 0),
+             "planning_time_s": round(s.get("planning_time_s", 0.0), 6),
+             "sampling_time_s": round(s.get("sampling_time_s", 0.0), 6),
+             "prompting_time_s": 0.0, "total_time_s": round(s.get("total_time_s", total), 6),
+             "planner_calls": s.get("planner_calls", 0),
+             "constraints_learned": s.get("constraints_learned", 0),
+             "method": args.method, "planner": s.get("planner", args.planner),
+             "domain": args.domain, "problem": index}
+    if solution.plan is None:
+        status = "timeout" if s.get("status") == "timeout" else "unsolvable"
+        _emit(args, _result_payload(status, s.get("reason", ""), time_s=total, stats=stats),
+              f"no plan ({status}): {s.get('reason', '')}")
+        return EXIT_NOT_SOLVED
+    steps = [[a.name, *(_readable(v) for v in a.args)] for a in solution.plan]
+    lines = [f"{a.name} " + " ".join(map(str, a.args)) for a in solution.plan]
+    lines.append(f"; {len(steps)} step(s), {stats['refinement_failures']} refinement "
+                 f"failure(s), {total:.2f} s ({args.method}, {stats['planner']})")
+    _emit(args, _result_payload("solved", s.get("reason", ""), steps, solution.cost, total,
+                                stats), "\n".join(lines))
+    return EXIT_OK
+
+
 def cmd_list_backends(args: argparse.Namespace) -> int:
     from .planners import backends
 
@@ -214,6 +276,14 @@ def build_parser() -> argparse.ArgumentParser:
     planning(p)
     common(p)
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("solve", help="one TAMP problem of a bundled domain (refinement loop)")
+    p.add_argument("--domain", default="toy", help="bundled domain (default toy)")
+    p.add_argument("--problem", default="0", help="index 0-29 in the benchmark set")
+    p.add_argument("--method", default="incremental", choices=("incremental", "viz-coast"))
+    planning(p)
+    common(p)
+    p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("validate", help="check a plan against a domain and problem")
     p.add_argument("domain")

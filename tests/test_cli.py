@@ -177,3 +177,35 @@ def test_console_script_and_module_entry_point_load_little():
     proc = subprocess.run([sys.executable, "-m", "coast_z3", "list-backends"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "bfs" in proc.stdout
+
+
+SOLVE_STATS = {"refinement_failures", "planning_time_s", "sampling_time_s", "prompting_time_s",
+               "total_time_s", "planner_calls", "constraints_learned", "method", "planner"}
+
+
+def test_solve_json_contract(capsys, tmp_path):
+    assert main(["solve", "--domain", "toy", "--problem", "3", "--planner", "pysat",
+                 "--json"]) == 0
+    payload = _json(capsys)
+    assert set(payload) == {"status", "reason", "plan", "cost", "time_s", "stats"}
+    assert payload["status"] == "solved" and set(payload["stats"]) >= SOLVE_STATS
+    assert payload["plan"][0][0] == "pick" and isinstance(payload["plan"][0][2], float)
+    rules = tmp_path / "rules.py"
+    from coast_z3.domains import toy
+
+    rules.write_text(toy.REFERENCE_CONSTRAINTS)
+    assert main(["solve", "--problem", "3", "--method", "viz-coast", "--constraints",
+                 str(rules), "--planner", "pysat", "--json"]) == 0
+    guided = _json(capsys)
+    assert guided["stats"]["refinement_failures"] == 0
+    assert guided["stats"]["method"] == "viz-coast"
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["solve", "--domain", "kitchen"], "unknown domain 'kitchen'"),
+    (["solve", "--problem", "30"], "problems 0 to 29"),
+    (["solve", "--problem", "p.pddl"], "is an index 0-29"),
+])
+def test_solve_bad_input_exit_2(capsys, argv, message):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err

@@ -100,6 +100,18 @@ def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
     return PDDLProblem(DOMAIN, constant_map, STREAMS, stream_map, init, ("In", "red", GOAL))
 
 
+#: The benchmark set: 30 problems sorted by size, 2..7 blocks with 5 seeds each.
+BENCHMARK = tuple((2 + i // 5, i % 5) for i in range(30))
+
+
+def benchmark_problem(index: int) -> PDDLProblem:
+    """Problem ``index`` (0-29) of the benchmark set: ``problem(blocks, seed)``."""
+    if not 0 <= index < len(BENCHMARK):
+        raise ValueError(f"the toy benchmark set has problems 0 to {len(BENCHMARK) - 1}")
+    blocks, seed = BENCHMARK[index]
+    return problem(blocks, seed)
+
+
 BLOCKSWORLD = """(define (domain pddlstream-blocks) (:requirements :strips)
   (:predicates (on ?x ?y) (ontable ?x) (clear ?x) (handempty) (holding ?x))
   (:action pick-up :parameters (?x)
