@@ -117,6 +117,19 @@ def _terms(cond: Condition, out: set[str]) -> None:
         _terms(cond.body, out)
 
 
+def move_to_constants(domain: Domain, problem: Problem, names: set[str],
+                      source: str | None = None) -> tuple[Domain, Problem]:
+    """Make the problem objects in ``names`` domain constants, so the domain may name them."""
+    known = {c.name for c in domain.constants}
+    moved = tuple(o for o in problem.objects if o.name in names and o.name not in known)
+    unknown = names - known - {o.name for o in problem.objects}
+    if unknown:
+        raise ConstraintError("the constraints name unknown object(s) "
+                              f"{', '.join(sorted(unknown))}", filename=source)
+    return (replace(domain, constants=domain.constants + moved),
+            replace(problem, objects=tuple(o for o in problem.objects if o not in moved)))
+
+
 def _pddl_name(constraint_id: str) -> str:
     return VIOLATES + re.sub(r"[^a-z0-9_-]+", "-", constraint_id.lower())
 
@@ -188,19 +201,13 @@ def compile_to_pddl(constraints: ConstraintSet, domain: Domain,
     for extra in [*extra_pre.values(), [x.condition for x in axioms]]:
         for cond in extra:
             _terms(cond, named)
-    known = {c.name for c in domain.constants}
-    moved = tuple(o for o in problem.objects if o.name in named and o.name not in known)
-    unknown = named - known - {o.name for o in problem.objects}
-    if unknown:
-        raise ConstraintError("the constraints name unknown object(s) "
-                              f"{', '.join(sorted(unknown))}", filename=source)
-    problem = replace(problem, objects=tuple(o for o in problem.objects if o not in moved))
+    domain, problem = move_to_constants(domain, problem, named, source)
     actions = tuple(
         a if not extra_pre[a.name] else replace(
             a, precondition=And((a.precondition, *extra_pre[a.name])))
         for a in domain.actions)
     requirements = tuple(dict.fromkeys(domain.requirements + EXTRA_REQUIREMENTS))
-    new_domain = replace(domain, requirements=requirements, constants=domain.constants + moved,
+    new_domain = replace(domain, requirements=requirements,
                          predicates=domain.predicates + tuple(predicates),
                          actions=actions, axioms=domain.axioms + tuple(axioms))
     new_problem = replace(problem, goal=And((problem.goal, *goal_extra))) if goal_extra \

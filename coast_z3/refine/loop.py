@@ -41,6 +41,7 @@ class RefinementFailure:
     action: tuple[str, tuple[str, ...]]
     state: frozenset[Atom]
     reason: str
+    plan: tuple[tuple[str, tuple[str, ...]], ...] = ()  # the symbolic plan that failed
 
 
 @dataclass
@@ -257,6 +258,9 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
             if time.monotonic() > deadline:
                 return finish(None, "timeout", f"time limit of {max_time} s reached")
             t0 = time.perf_counter()
+            rewrite = getattr(method, "rewrite", None)
+            if rewrite is not None:  # COAST: a rewritten domain, ground afresh every time
+                task = ground(*rewrite(loaded.domain, problem))
             planned = task_planner.solve(task, constraints, deadline=deadline)
             stats["planning_time_s"] += time.perf_counter() - t0
             stats["planner_calls"] += 1
@@ -283,12 +287,14 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
             state = task.initial_state()
             for action in planned.plan[:step]:
                 state = task.apply(action, state)
-            symbolic = frozenset(task.facts[f] for f in state if f not in task.derived)
+            known = {pr.name for pr in loaded.domain.predicates}  # not a rewrite's auxiliaries
+            symbolic = frozenset(task.facts[f] for f in state
+                                 if f not in task.derived and task.facts[f].predicate in known)
             failures.append(RefinementFailure(
                 failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
                                           for x in failed.inputs),
                 step, plan[step], symbolic,
-                f"{failed.stream.name} produced no output for {failed.inputs}"))
+                f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan)))
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             c = ConstraintBuilder(loaded.domain)
