@@ -229,3 +229,19 @@ def test_stream_map_errors_surface_when_loading():
                          *problem[4:])
     with pytest.raises(StreamError, match="'inverse-kinematics' has no entry in stream_map"):
         load(broken)
+
+
+def test_fresh_optimistic_copies_keep_earlier_names():
+    from coast_z3.streams.optimistic import instantiate
+    from coast_z3.streams.problem import load
+
+    loaded = load(_toy_problem())
+    names: dict = {}
+    first = instantiate(loaded.streams, loaded.init, loaded.session, names=names)
+    pose = next(r for r in first.results if r.stream.name == "sample-pose")
+    again = instantiate(loaded.streams, loaded.init, loaded.session, names=names,
+                        copies={("sample-pose", pose.inputs): 2})
+    poses = [r for r in again.results if r.stream.name == "sample-pose"]
+    assert [r.copy for r in poses] == [0, 1] and poses[0].outputs == pose.outputs
+    assert poses[1].outputs != pose.outputs  # a fresh optimistic sample
+    assert len({r.key for r in again.results}) == len(again.results)

@@ -10,10 +10,12 @@ edits PDDL text), and the same domain serves Fast Downward (``coast+fd``) and th
 (``coast+z3``: COAST's overhead on the Z3 planner, re-grounding after every failure).
 
 Status: the rewrite is complete and tested; the method is not offered by ``solve`` yet. Its
-blocks name the symbolic samples (optimistic objects) of the failed plan, so COAST stays
-complete only if each iteration brings *new* optimistic objects, and the loop instantiates
-streams once. ``refine(loaded, CoastMethod(), ...)`` works for failures that a new plan can
-route around without new samples.
+blocks name the symbolic samples (optimistic objects) of the failed plan, so after each failure
+the loop gives the instances involved a fresh optimistic copy (``copies`` in
+``streams.optimistic.instantiate``) and grounds the rewritten task again. On the toy world this
+loops: the shortest plan keeps placing the red block at a *fresh* goal pose instead of moving
+the blocker (45 failures in 60 s). COAST bounds this with its complexity limit and its queue
+of (plan, constraints) pairs revisited by priority; both are still to do.
 """
 
 from __future__ import annotations

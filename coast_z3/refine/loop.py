@@ -156,7 +156,7 @@ def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
                     for a in at if a.predicate in result.stream.fluents)
             key = samplers.key(result.stream.name, inputs, fluents)
             outputs = samplers.first(result.stream.name, inputs, fluents,
-                                     choice.get(key, 0))
+                                     choice.get(key, 0) + result.copy)
             if outputs is None or len(outputs) != len(result.outputs):
                 failed = result
                 break
@@ -233,7 +233,9 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
     first plan on."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
-    problem, facts = optimistic_problem(loaded, max_level)
+    copies: dict[tuple[str, tuple[str, ...]], int] = {}
+    names: dict = {}
+    problem, facts = optimistic_problem(loaded, max_level, copies, names)
     task = ground(loaded.domain, problem)
     task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts, fail_fast, deadline)
@@ -259,7 +261,9 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
                 return finish(None, "timeout", f"time limit of {max_time} s reached")
             t0 = time.perf_counter()
             rewrite = getattr(method, "rewrite", None)
-            if rewrite is not None:  # COAST: a rewritten domain, ground afresh every time
+            if rewrite is not None:  # COAST: a rewritten domain, ground afresh every time,
+                # with fresh optimistic samples for the instances that failed
+                problem, facts = optimistic_problem(loaded, max_level, copies, names)
                 task = ground(*rewrite(loaded.domain, problem))
             planned = task_planner.solve(task, constraints, deadline=deadline)
             stats["planning_time_s"] += time.perf_counter() - t0
@@ -303,6 +307,12 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
             c.forbid(c.action(name, *args), when=c.all_of(*state_facts),
                      reason=failures[-1].reason, id=f"block-{len(failures)}")
             constraints = method.learn(failures[-1], c.build().constraints[0], constraints)
+            # the next plan may use a fresh optimistic sample of each instance involved
+            involved = [failed] + [r for r in ordered if set(r.outputs) & set(failed.inputs)]
+            for r in involved:
+                if r.stream.outputs:
+                    key = (r.stream.name, r.inputs)
+                    copies[key] = max(copies.get(key, 1), r.copy + 2)
             stats["constraints_learned"] += 1
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

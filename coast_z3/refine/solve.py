@@ -20,8 +20,7 @@ from ..streams.problem import load
 from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
 
-# "coast" needs new optimistic objects after each failure (its prefix blocks name the
-# symbolic samples of the failed plan): see coast_z3/refine/coast.py; not offered yet
+# "coast" (coast_z3.refine.coast) is not offered yet: see the status in its docstring
 METHODS = ("incremental", "viz-coast")
 #: Fast Downward search names PDDLStream code passes as ``planner=``: all mean "use FD" here
 FD_SEARCH_NAMES = {"ff-astar", "ff-wastar1", "ff-wastar2", "ff-wastar3", "ff-wastar4",

@@ -29,6 +29,11 @@ class StreamResult:
     certified: tuple[Atom, ...]
     domain: tuple[Atom, ...]
     level: int
+    copy: int = 0  # several optimistic output sets of one instance (COAST's fresh samples)
+
+    @property
+    def key(self) -> tuple[str, tuple[str, ...], int]:
+        return (self.stream.name, self.inputs, self.copy)
 
     def __str__(self) -> str:
         return f"{self.stream.name}({', '.join(self.inputs)}) -> ({', '.join(self.outputs)})"
@@ -67,8 +72,15 @@ def _bindings(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]],
 
 
 def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
-                max_level: int = 3, max_results: int = 5000) -> OptimisticFacts:
-    """Optimistic stream results up to ``max_level`` rounds (and at most ``max_results``)."""
+                max_level: int = 3, max_results: int = 5000,
+                copies: dict[tuple[str, tuple[str, ...]], int] | None = None,
+                names: dict[tuple[str, tuple[str, ...], int], tuple[str, ...]] | None = None
+                ) -> OptimisticFacts:
+    """Optimistic stream results up to ``max_level`` rounds (and at most ``max_results``).
+    ``copies`` asks for several optimistic output sets of an instance; ``names`` keeps the
+    optimistic objects of each (instance, copy) stable across calls."""
+    copies = copies or {}
+    names = {} if names is None else names
     facts: set[Atom] = set(init)
     index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
     for atom in facts:
@@ -87,13 +99,18 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                 if key in seen:
                     continue
                 seen.add(key)
-                outputs = tuple(session.optimistic(v.lstrip("?")) for v in stream.outputs)
-                full = dict(binding)
-                full.update(zip(stream.outputs, outputs))
-                certified = tuple(_substitute(a, full) for a in stream.certified)
                 domain = tuple(_substitute(a, binding) for a in stream.domain)
-                new_results.append(StreamResult(stream, inputs, outputs, certified, domain,
-                                                level))
+                for copy in range(copies.get(key, 1) if stream.outputs else 1):
+                    outputs = names.get((stream.name, inputs, copy))
+                    if outputs is None:
+                        outputs = tuple(session.optimistic(v.lstrip("?"))
+                                        for v in stream.outputs)
+                        names[(stream.name, inputs, copy)] = outputs
+                    full = dict(binding)
+                    full.update(zip(stream.outputs, outputs))
+                    certified = tuple(_substitute(a, full) for a in stream.certified)
+                    new_results.append(StreamResult(stream, inputs, outputs, certified,
+                                                    domain, level, copy))
                 if len(results) + len(new_results) >= max_results:
                     break
         if not new_results:
@@ -200,7 +217,7 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
     """The stream results a task plan relies on, each after the results it depends on.
     With ``states`` (the facts true before each step, static and certified ones included),
     preconditions over derived predicates contribute the certified facts they rely on."""
-    needed: dict[tuple[str, tuple[str, ...]], StreamResult] = {}
+    needed: dict[tuple[str, tuple[str, ...], int], StreamResult] = {}
     stack: list[Atom] = []
     for step, (name, args) in enumerate(plan):
         stack.extend(relied_atoms(domain, name, args,
@@ -210,25 +227,23 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
         result = optimistic.certified_by.get(atom)
         if result is None:
             continue
-        key = (result.stream.name, result.inputs)
-        if key in needed:
+        if result.key in needed:
             continue
-        needed[key] = result
+        needed[result.key] = result
         stack.extend(result.domain)
     # producers first: a result comes after every result that made one of its inputs
     producer = {o: r for r in optimistic.results for o in r.outputs}
     ordered: list[StreamResult] = []
-    placed: set[tuple[str, tuple[str, ...]]] = set()
+    placed: set[tuple[str, tuple[str, ...], int]] = set()
 
     def place(result: StreamResult) -> None:
-        key = (result.stream.name, result.inputs)
-        if key in placed:
+        if result.key in placed:
             return
         for value in result.inputs:
             made_by = producer.get(value)
-            if made_by is not None and (made_by.stream.name, made_by.inputs) in needed:
+            if made_by is not None and made_by.key in needed:
                 place(made_by)
-        placed.add(key)
+        placed.add(result.key)
         ordered.append(result)
 
     for result in sorted(needed.values(), key=lambda r: (r.level, r.stream.name, r.inputs)):

@@ -97,10 +97,11 @@ def load(problem: PDDLProblem, seed: int = 0) -> LoadedProblem:
     return LoadedProblem(domain, streams, stream_map, init, goal, session)
 
 
-def optimistic_problem(loaded: LoadedProblem, max_level: int = 3
+def optimistic_problem(loaded: LoadedProblem, max_level: int = 3, copies=None, names=None
                        ) -> tuple[Problem, OptimisticFacts]:
     """The classical problem over the initial facts plus every optimistic certified fact."""
-    facts = instantiate(loaded.streams, loaded.init, loaded.session, max_level)
+    facts = instantiate(loaded.streams, loaded.init, loaded.session, max_level,
+                        copies=copies, names=names)
     objects = tuple(TypedName(name) for name in loaded.session.objects()
                     if name not in {c.name for c in loaded.domain.constants})
     problem = Problem("optimistic", loaded.domain.name, objects,
