@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from ..errors import ConstraintError
-from ..pddl.model import OBJECT, Domain, Problem, TypedName
+from ..pddl.model import OBJECT, Domain, Problem, TypedName, is_subtype
 from .model import (
     ActionPattern,
     Always,
@@ -82,12 +82,7 @@ class ConstraintBuilder:
 
     # ------------------------------------------------------------------ types
     def _is_subtype(self, sub: str, sup: str) -> bool:
-        current: str | None = sub
-        while current is not None:
-            if current == sup:
-                return True
-            current = self._parents.get(current)
-        return sup == OBJECT
+        return sup == OBJECT or is_subtype(self._parents, sub, sup)
 
     def _compatible(self, a: tuple[str, ...], b: tuple[str, ...]) -> bool:
         return any(self._is_subtype(x, y) or self._is_subtype(y, x) for x in a for y in b)
@@ -156,7 +151,7 @@ class ConstraintBuilder:
     def next(self, cond: Cond) -> NextCond:
         """``cond`` in the successor state (after the action, or after the step)."""
         self._need_cond(cond, "next")
-        if _contains_next(cond):
+        if uses_next(cond):
             raise self.error("next(...) inside next(...) would look two states ahead; "
                              "only one is supported")
         return NextCond(cond)
@@ -388,10 +383,6 @@ class ConstraintBuilder:
     def build(self, docstring: str = "", version: int = 1) -> ConstraintSet:
         return ConstraintSet(tuple(self._constraints), tuple(self._callbacks), self.filename,
                              docstring, version)
-
-
-def _contains_next(cond: Cond) -> bool:
-    return uses_next(cond)
 
 
 def _variable_uses(cond: Cond | None, builder: ConstraintBuilder) -> dict[str, list]:

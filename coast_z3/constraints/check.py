@@ -12,7 +12,7 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from ..pddl.model import Atom, TypedName
+from ..pddl.model import Atom, TypedName, bind_terms
 from ..pddl.task import GroundAction, GroundTask
 from .model import (
     ActionPattern,
@@ -88,16 +88,7 @@ class _Evaluator:
               base: dict[str, str]) -> dict[str, str] | None:
         if pattern.name != action.name:
             return None
-        binding = dict(base)
-        for term, value in zip(pattern.args, action.args):
-            if term is None:
-                continue
-            if term.startswith("?"):
-                if binding.setdefault(term, value) != value:
-                    return None
-            elif term != value:
-                return None
-        return binding
+        return bind_terms(pattern.args, action.args, base)
 
 
 def violations(constraints: ConstraintSet, task: GroundTask,

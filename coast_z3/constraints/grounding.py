@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from ..errors import ConstraintError
-from ..pddl.model import Atom, TypedName
+from ..pddl.model import Atom, TypedName, bind_terms
 from ..pddl.task import GroundTask
 from .model import (
     ActionPattern,
@@ -256,17 +256,8 @@ class ConstraintGrounder:
     def matches(self, pattern: ActionPattern,
                 base: dict[str, str]) -> Iterator[tuple[int, dict[str, str]]]:
         for index in self.by_name.get(pattern.name, ()):
-            args = self.task.actions[index].args
-            binding = dict(base)
-            for term, value in zip(pattern.args, args):
-                if term is None:
-                    continue
-                if term.startswith("?"):
-                    if binding.setdefault(term, value) != value:
-                        break
-                elif term != value:
-                    break
-            else:
+            binding = bind_terms(pattern.args, self.task.actions[index].args, base)
+            if binding is not None:
                 yield index, binding
 
     def ground(self, constraint: Constraint) -> GroundConstraint:

@@ -53,6 +53,7 @@ from .model import (
     Truth,
     TypedName,
     When,
+    is_subtype,
 )
 from .task import (
     AUX_PREFIX,
@@ -261,12 +262,7 @@ class _Grounder:
 
     # types --------------------------------------------------------------------------------
     def _is_subtype(self, sub: str, sup: str) -> bool:
-        current: str | None = sub
-        while current is not None:
-            if current == sup:
-                return True
-            current = self.parents.get(current)
-        return False
+        return is_subtype(self.parents, sub, sup)
 
     def objects_of(self, types: tuple[str, ...]) -> tuple[str, ...]:
         result = self._by_type.get(types)

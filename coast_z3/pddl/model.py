@@ -13,6 +13,7 @@ the cache is excluded from equality and rebuilt when unpickled.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 OBJECT = "object"
@@ -21,6 +22,36 @@ OBJECT = "object"
 def is_variable(term: str) -> bool:
     """True for a PDDL variable (``?x``), false for an object or constant name."""
     return term.startswith("?")
+
+
+def is_subtype(parents: Mapping[str, str | None], sub: str, sup: str) -> bool:
+    """Whether type ``sub`` is ``sup`` or below it in the ``parents`` map (child -> parent).
+    The walk is bounded, so a cyclic map (reported by the parser) cannot hang it."""
+    current: str | None = sub
+    for _ in range(len(parents) + 1):
+        if current is None:
+            return False
+        if current == sup:
+            return True
+        current = parents.get(current)
+    return False
+
+
+def bind_terms(terms: Sequence[str | None], values: Sequence[str],
+               binding: Mapping[str, str]) -> dict[str, str] | None:
+    """``binding`` extended so that ``terms`` match ``values`` position by position, or None.
+    A variable binds (or must equal its binding), a name must be equal, None matches anything.
+    """
+    result = dict(binding)
+    for term, value in zip(terms, values):
+        if term is None:
+            continue
+        if term.startswith("?"):
+            if result.setdefault(term, value) != value:
+                return None
+        elif term != value:
+            return None
+    return result
 
 
 # --------------------------------------------------------------------------- declarations

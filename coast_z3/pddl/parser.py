@@ -58,6 +58,7 @@ from .model import (
     Type,
     TypedName,
     When,
+    is_subtype,
     is_variable,
 )
 from .sexpr import Node, SList, Symbol, read
@@ -162,14 +163,7 @@ class _Parser:
 
     # types ----------------------------------------------------------------------------------
     def is_subtype(self, sub: str, sup: str) -> bool:
-        seen = 0
-        current: str | None = sub
-        while current is not None and seen < 1000:
-            if current == sup:
-                return True
-            current = self.parents.get(current)
-            seen += 1
-        return False
+        return is_subtype(self.parents, sub, sup)
 
     def compatible(self, actual: Sequence[str], declared: Sequence[str]) -> bool:
         """False only when no type of ``actual`` can hold an object of a ``declared`` type."""

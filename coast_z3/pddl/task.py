@@ -20,7 +20,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .model import Atom, TypedName
+from .model import OBJECT, Atom, TypedName, is_subtype
 
 AUX_PREFIX = "@aux"
 
@@ -94,12 +94,7 @@ class GroundTask:
     _objects_of: dict = field(default_factory=dict, repr=False, compare=False)
 
     def is_subtype(self, sub: str, sup: str) -> bool:
-        current: str | None = sub
-        while current is not None:
-            if current == sup:
-                return True
-            current = self.type_parents.get(current)
-        return sup == "object"
+        return sup == OBJECT or is_subtype(self.type_parents, sub, sup)
 
     def objects_of(self, types: tuple[str, ...]) -> tuple[str, ...]:
         """Objects (and constants) of any of ``types``, subtypes included, sorted by name."""

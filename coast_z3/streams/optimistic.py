@@ -14,7 +14,18 @@ from collections import defaultdict
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
-from ..pddl.model import And, Atom, Condition, Domain, Exists, ForAll, Imply, Not, Or
+from ..pddl.model import (
+    And,
+    Atom,
+    Condition,
+    Domain,
+    Exists,
+    ForAll,
+    Imply,
+    Not,
+    Or,
+    bind_terms,
+)
 from .parser import StreamDecl, StreamPDDL
 from .session import Session
 
@@ -60,14 +71,8 @@ def _bindings(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]],
     for args in index.get(first.predicate, ()):
         if len(args) != len(first.args):
             continue
-        new = dict(binding)
-        for term, value in zip(first.args, args):
-            if term.startswith("?"):
-                if new.setdefault(term, value) != value:
-                    break
-            elif term != value:
-                break
-        else:
+        new = bind_terms(first.args, args, binding)
+        if new is not None:
             yield from _bindings(rest, index, new)
 
 
@@ -205,9 +210,11 @@ def relied_atoms(domain: Domain, name: str, args: Sequence[str],
         raise KeyError(f"the plan uses an unknown action {name!r}")
     binding = {p.name: a for p, a in zip(action.parameters, args)}
     atoms: list[Atom] = []
-    _condition_atoms(action.precondition, binding, atoms)
     if state is not None and domain.axioms:
+        # the walk yields the positive atoms too, and expands derived ones in the state
         _DerivedSupport(domain, state).walk(action.precondition, binding, True, atoms)
+    else:
+        _condition_atoms(action.precondition, binding, atoms)
     return atoms
 
 

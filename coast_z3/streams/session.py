@@ -8,7 +8,6 @@ with a reference kept so the identity stays valid for the session's life.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from typing import Any
 
 
@@ -75,8 +74,3 @@ class Session:
 
     def objects(self) -> list[str]:
         return list(self._values)
-
-    def fact(self, fact: Iterable[Any]) -> tuple[str, ...]:
-        """``("On", a, b)`` over values -> ``("on", "v0", "v1")`` over objects."""
-        predicate, *args = fact
-        return (str(predicate).lower(), *(self.intern(a) for a in args))

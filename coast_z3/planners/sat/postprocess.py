@@ -48,7 +48,6 @@ class PlanChecker:
                 self.befores.append(c)
 
     def ok(self, plan: Sequence[int], states: Sequence[frozenset[int]]) -> bool:
-        actions = self.task.actions
         for t, a in enumerate(plan):
             if any(evaluate(x, states[t], states[t + 1]) for x in self.forbid.get(a, ())):
                 return False
@@ -72,7 +71,6 @@ class PlanChecker:
                     if a in second_set and not seen:
                         return False
                     seen = seen or a in first_set
-        del actions
         return True
 
 
