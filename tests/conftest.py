@@ -27,3 +27,20 @@ def load_case(name: str, seed: int = 0):
 @pytest.fixture(params=sorted(SMALL_CASES))
 def small_case(request):
     return load_case(request.param)
+
+
+# A PDDLStream toy (poses and kinematics) for the stream and refinement tests
+TOY_DOMAIN = """(define (domain toy) (:requirements :strips)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
+               (Contained ?b ?p ?r) (In ?b ?r) (Conf ?q) (Kin ?b ?p ?q))
+  (:action pick :parameters (?b ?p ?q)
+    :precondition (and (AtPose ?b ?p) (HandEmpty) (Kin ?b ?p ?q))
+    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?r ?q)
+    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (Kin ?b ?p ?q))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
+TOY_STREAMS = """(define (stream toy)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream inverse-kinematics :inputs (?b ?p) :domain (Pose ?b ?p)
+    :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?p ?q))))"""

@@ -3,26 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from conftest import TOY_DOMAIN, TOY_STREAMS
 
+from coast_z3.domains import toy
 from coast_z3.refine import refine_incremental
 from coast_z3.streams import from_fn, from_gen_fn, from_test
 from coast_z3.streams.language import Or, PDDLProblem
 from coast_z3.streams.problem import load
-
-DOMAIN = """(define (domain toy) (:requirements :strips)
-  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
-               (Contained ?b ?p ?r) (In ?b ?r) (Conf ?q) (Kin ?b ?p ?q))
-  (:action pick :parameters (?b ?p ?q)
-    :precondition (and (AtPose ?b ?p) (HandEmpty) (Kin ?b ?p ?q))
-    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
-  (:action place :parameters (?b ?p ?r ?q)
-    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (Kin ?b ?p ?q))
-    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
-STREAMS = """(define (stream toy)
-  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
-    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
-  (:stream inverse-kinematics :inputs (?b ?p) :domain (Pose ?b ?p)
-    :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?p ?q))))"""
 
 WIDTH = 1.0  # the block's width: it fits a region only if the region is at least this wide
 
@@ -39,7 +26,7 @@ def problem(regions, goal_regions):
     init = [("Block", "a"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0), ("HandEmpty",)]
     init += [("Region", r) for r in regions]
     goal = Or(*(("In", "a", r) for r in goal_regions))
-    return PDDLProblem(DOMAIN, {"a": "a"}, STREAMS, stream_map, init, goal)
+    return PDDLProblem(TOY_DOMAIN, {"a": "a"}, TOY_STREAMS, stream_map, init, goal)
 
 
 @pytest.mark.parametrize("planner", ["z3", "pysat"])
@@ -182,29 +169,7 @@ def test_a_stream_that_never_yields_is_bounded_by_the_time_budget():
 
 # ------------------------------------------------------------------ negated test streams
 
-TAMP_DOMAIN = """(define (domain toy-cfree) (:requirements :strips :derived-predicates)
-  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
-               (Contained ?b ?p ?r) (In ?b ?r) (CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p))
-  (:derived (UnsafePose ?b ?p)
-    (exists (?b2 ?p2) (and (Pose ?b ?p) (Block ?b2) (AtPose ?b2 ?p2)
-                           (not (= ?b ?b2)) (not (CFree ?b ?p ?b2 ?p2)))))
-  (:action pick :parameters (?b ?p)
-    :precondition (and (AtPose ?b ?p) (HandEmpty))
-    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
-  (:action place :parameters (?b ?p ?r)
-    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (not (UnsafePose ?b ?p)))
-    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
-TAMP_STREAMS = """(define (stream toy-cfree)
-  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
-    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
-  (:stream test-cfree :inputs (?b ?p ?b2 ?p2) :domain (and (Pose ?b ?p) (Pose ?b2 ?p2))
-    :certified (CFree ?b ?p ?b2 ?p2)))"""
-
-
-def test_negated_test_stream_through_a_derived_predicate():
-    """continuous_tamp's pattern: placing relies on (not (UnsafePose ..)), whose axiom negates
-    the cfree test. Optimistically every test passes; on real values the centre of the goal
-    region is occupied by b, so the first placement fails the test and b must move first."""
+def _cfree_problem():
     goal_region, parking = (5.0, 7.0), (10.0, 12.0)
     stream_map = {
         "sample-pose": from_gen_fn(lambda b, r: iter([((r[0] + r[1]) / 2,)])),
@@ -213,9 +178,16 @@ def test_negated_test_stream_through_a_derived_predicate():
     init = [("Block", "a"), ("Block", "b"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0),
             ("Pose", "b", 6.0), ("AtPose", "b", 6.0), ("HandEmpty",), ("Region", goal_region),
             ("Region", parking)]
-    p = PDDLProblem(TAMP_DOMAIN, {"a": "a", "b": "b"}, TAMP_STREAMS, stream_map, init,
-                    ("In", "a", goal_region))
-    result = refine_incremental(load(p), "pysat", max_failures=20)
+    return PDDLProblem(toy.DOMAIN, {"a": "a", "b": "b"}, toy.STREAMS, stream_map, init,
+                       ("In", "a", goal_region))
+
+
+
+def test_negated_test_stream_through_a_derived_predicate():
+    """continuous_tamp's pattern: placing relies on (not (UnsafePose ..)), whose axiom negates
+    the cfree test. Optimistically every test passes; on real values the centre of the goal
+    region is occupied by b, so the first placement fails the test and b must move first."""
+    result = refine_incremental(load(_cfree_problem()), "pysat", max_failures=20)
     assert result.status == "solved", result.reason
     names = [(a.name, a.args[0]) for a in result.plan]
     assert names.index(("pick", "b")) < names.index(("place", "a"))  # b moved out first
@@ -265,19 +237,6 @@ def test_fluent_stream_sees_the_state_where_its_action_runs():
     assert all(f[0] == "atpose" for state in seen for f in state)
     assert any(("atpose", "b", 6.0) in state for state in seen)
     assert result.failures and result.failures[0].stream == "plan-placement"
-
-
-def _cfree_problem():
-    goal_region, parking = (5.0, 7.0), (10.0, 12.0)
-    stream_map = {
-        "sample-pose": from_gen_fn(lambda b, r: iter([((r[0] + r[1]) / 2,)])),
-        "test-cfree": from_test(lambda b, p, b2, p2: abs(p - p2) >= 1.0),
-    }
-    init = [("Block", "a"), ("Block", "b"), ("Pose", "a", 0.0), ("AtPose", "a", 0.0),
-            ("Pose", "b", 6.0), ("AtPose", "b", 6.0), ("HandEmpty",), ("Region", goal_region),
-            ("Region", parking)]
-    return PDDLProblem(TAMP_DOMAIN, {"a": "a", "b": "b"}, TAMP_STREAMS, stream_map, init,
-                       ("In", "a", goal_region))
 
 
 def test_viz_coast_revision_hook_gets_the_cached_failures():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import TOY_DOMAIN, TOY_STREAMS
 
 from coast_z3.errors import StreamError
 from coast_z3.streams import (
@@ -163,22 +164,6 @@ def test_wild_output():
 
 
 # ------------------------------------------------------------------ optimistic planning
-
-TOY_DOMAIN = """(define (domain toy) (:requirements :strips)
-  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
-               (Contained ?b ?p ?r) (In ?b ?r) (Conf ?q) (Kin ?b ?p ?q))
-  (:action pick :parameters (?b ?p ?q)
-    :precondition (and (AtPose ?b ?p) (HandEmpty) (Kin ?b ?p ?q))
-    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
-  (:action place :parameters (?b ?p ?r ?q)
-    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (Kin ?b ?p ?q))
-    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
-TOY_STREAMS = """(define (stream toy)
-  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
-    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
-  (:stream inverse-kinematics :inputs (?b ?p) :domain (Pose ?b ?p)
-    :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?p ?q))))"""
-
 
 def _toy_problem():
     from coast_z3.streams.language import And, PDDLProblem
