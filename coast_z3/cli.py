@@ -11,6 +11,7 @@ Python's start-up.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import sys
@@ -243,6 +244,67 @@ def cmd_list_backends(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- domains
+
+
+def _bundled(name: str, index: int | None):
+    """The bundled domain, the parsed domain of problem ``index`` (0 when None) and the
+    problem's named objects (None when no index was asked for: a domain-level check)."""
+    from .domains.registry import get_domain
+    from .streams.problem import load, named_problem
+
+    bundled = get_domain(name)
+    loaded = load(bundled.problem(bundled.check_index(index or 0)))
+    return bundled, loaded.domain, (named_problem(loaded) if index is not None else None)
+
+
+def cmd_constraints_check(args: argparse.Namespace) -> int:
+    """Validate a constraints file exactly as the planner and the VLM loop load it."""
+    from .constraints.loader import load_constraints
+    from .errors import ConstraintError
+
+    _, domain, problem = _bundled(args.domain, args.problem)
+    try:
+        constraints = load_constraints(args.file, domain, problem, trusted=args.trust)
+    except ConstraintError as error:
+        if args.json:
+            sys.stdout.write(json.dumps({"status": "rejected", "reason": str(error),
+                                         "file": error.filename, "line": error.line,
+                                         "column": error.column}) + "\n")
+        sys.stderr.write(f"coast-z3: {error}\n")
+        return EXIT_BAD_INPUT
+    if constraints.callbacks:
+        sys.stderr.write(f"coast-z3: {len(constraints.callbacks)} raw Z3 callback(s) are not "
+                         "part of the JSON (they live only in a trusted process)\n")
+        constraints = dataclasses.replace(constraints, callbacks=())
+    sys.stdout.write(constraints.to_json(indent=None if args.json else 2) + "\n")
+    return EXIT_OK
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """The picture of a problem's scene, as the VLM sees it."""
+    from .domains.registry import get_domain
+
+    bundled = get_domain(args.domain)
+    png = bundled.render_png(bundled.check_index(_index(args)))
+    try:
+        with open(args.out, "wb") as handle:
+            handle.write(png)
+    except OSError as error:
+        raise CoastZ3Error(f"cannot write {args.out}: {error.strerror}") from None
+    _emit(args, {"status": "ok", "out": args.out, "bytes": len(png)},
+          f"wrote {args.out} ({len(png)} bytes)")
+    return EXIT_OK
+
+
+def _index(args: argparse.Namespace) -> int:
+    try:
+        return int(args.problem)
+    except ValueError:
+        raise CoastZ3Error(f"--problem is an index into the {args.domain} benchmark set, "
+                           f"got {args.problem!r}") from None
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -296,6 +358,26 @@ def build_parser() -> argparse.ArgumentParser:
     planning(p)
     common(p)
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("constraints", help="constraints files")
+    csub = p.add_subparsers(dest="constraints_command", metavar="SUBCOMMAND", required=True)
+    q = csub.add_parser("check", help="validate a constraints file (sandboxed unless --trust); "
+                                      "prints the constraint set as JSON, exit 2 if rejected")
+    q.add_argument("file")
+    q.add_argument("--domain", default="toy", help="bundled domain (default toy)")
+    q.add_argument("--problem", type=int, default=None,
+                   help="also check object names against this benchmark problem")
+    q.add_argument("--trust", action="store_true",
+                   help="a hand-written file: run it in this process (raw Z3 callbacks allowed)")
+    common(q)
+    q.set_defaults(func=cmd_constraints_check)
+
+    p = sub.add_parser("render", help="the picture of a problem's scene (what the VLM sees)")
+    p.add_argument("--domain", default="toy")
+    p.add_argument("--problem", default="0")
+    p.add_argument("--out", required=True, metavar="F.png")
+    common(p)
+    p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("list-backends", help="the task-planner backends and their features")
     common(p)

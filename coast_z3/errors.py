@@ -103,6 +103,11 @@ class ConstraintError(SourceError):
     location is the line of the offending call in the constraints file."""
 
 
+class SandboxError(ConstraintError):
+    """An untrusted constraints file was stopped by the sandbox: it ran out of CPU time,
+    memory or wall-clock time, or its process died. The parent process is unaffected."""
+
+
 class StreamError(SourceError):
     """A stream.pddl file or a stream map is inconsistent: undeclared input, non-conjunctive
     domain, duplicate name, an output that is also an input, a missing stream_map entry."""

@@ -209,3 +209,36 @@ def test_solve_json_contract(capsys, tmp_path):
 def test_solve_bad_input_exit_2(capsys, argv, message):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_constraints_check_prints_the_set_and_rejects_with_exit_2(tmp_path, capsys):
+    from coast_z3.domains import toy
+
+    good = tmp_path / "good.py"
+    good.write_text(toy.REFERENCE_CONSTRAINTS)
+    assert main(["constraints", "check", str(good), "--domain", "toy", "--problem", "3"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert [c["id"] for c in printed["constraints"]] == ["goal-occupied"]
+    bad = tmp_path / "bad.py"
+    bad.write_text("def constraints(c):\n    c.never(c.fact('holding', 'nobody'))\n")
+    assert main(["constraints", "check", str(bad), "--problem", "0", "--json"]) == 2
+    rejected = json.loads(capsys.readouterr().out)
+    assert rejected["status"] == "rejected" and rejected["line"] == 2
+    assert "unknown object 'nobody'" in rejected["reason"]
+
+
+def test_constraints_check_trust_allows_raw_callbacks(tmp_path, capsys):
+    raw = tmp_path / "raw.py"
+    raw.write_text("def constraints(c):\n    @c.z3\n    def r(step, v):\n        return True\n")
+    assert main(["constraints", "check", str(raw)]) == 2
+    assert "trusted" in capsys.readouterr().err
+    assert main(["constraints", "check", str(raw), "--trust"]) == 0
+    assert "raw Z3 callback" in capsys.readouterr().err
+
+
+def test_render_writes_a_png(tmp_path, capsys):
+    out = tmp_path / "scene.png"
+    assert main(["render", "--domain", "toy", "--problem", "29", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["render", "--domain", "toy", "--problem", "30", "--out", str(out)]) == 2
+    assert main(["render", "--domain", "nowhere", "--out", str(out)]) == 2

@@ -44,3 +44,24 @@ def test_pddlstream_blocksworld_without_streams(method):
     plan, cost, _ = solution
     assert cost == len(plan) and plan[-1].name == "stack"
     assert solution.stats["refinement_failures"] == 0
+
+
+def test_picture_is_a_labelled_scene_of_the_right_size_and_stable():
+    import io
+
+    from PIL import Image
+
+    from coast_z3.domains.registry import get_domain
+
+    bundled = get_domain("toy")
+    png = bundled.render_png(12)
+    image = Image.open(io.BytesIO(png))
+    assert image.size == (800, 260)
+    colours = image.convert("RGB").getcolors(maxcolors=100_000)
+    assert len(colours) > 5  # blocks, region, table, labels: not blank
+    assert (214, 39, 40) in {c for _, c in colours}  # the red block is drawn in red
+    assert png == bundled.render_png(12)  # same bytes: transcripts hash images
+    text = bundled.describe(12)
+    assert text == bundled.describe(12)
+    assert "b1: centre 13.000, width 1.800, occupies [12.100, 13.900], in goal, table" in text
+    assert "Goal: red inside the goal region." in text

@@ -102,6 +102,22 @@ class ConstraintBuilder:
             raise self.error(f"{where}: unknown object {term!r}; objects: {known}")
         return term
 
+    # ------------------------------------------------------------------ what there is
+    def objects(self, type: str | None = None) -> list[str]:  # noqa: A002 - PDDL's word
+        """The objects known to the file (the domain's constants and, with a problem, its
+        objects), sorted; with ``type``, only those of that type or a subtype. This is what
+        ``for`` loops and comprehensions in a constraints file range over."""
+        if type is not None:
+            type = type.lower()
+            if type != OBJECT:
+                self._check_type_name(type)
+        return sorted(name for name, types in self._objects.items()
+                      if type is None or any(self._is_subtype(t, type) for t in types))
+
+    def types(self) -> list[str]:
+        """The domain's type names, sorted."""
+        return sorted(self._parents)
+
     # ------------------------------------------------------------------ conditions
     def fact(self, predicate: str, *args: str) -> FactCond:
         """``(predicate args...)``, over static, fluent or derived predicates."""

@@ -22,7 +22,10 @@ SUPPORTED_VERSIONS = (1,)
 
 
 def load_constraints(path: str | os.PathLike, domain: Domain, problem: Problem | None = None,
-                     *, trusted: bool = True) -> ConstraintSet:
+                     *, trusted: bool = True, limits=None) -> ConstraintSet:
+    """The constraint set a file defines. ``trusted=True`` (hand-written files) runs it here,
+    raw Z3 callbacks allowed; ``trusted=False`` runs it in the sandbox
+    (:mod:`coast_z3.constraints.sandbox`, with ``limits``), as every VLM-written file is."""
     filename = os.fspath(path)
     try:
         with open(filename, encoding="utf-8") as handle:
@@ -30,12 +33,18 @@ def load_constraints(path: str | os.PathLike, domain: Domain, problem: Problem |
     except OSError as exc:
         raise ConstraintError(f"cannot read constraints file: {exc.strerror}",
                               filename=filename) from None
+    if not trusted:
+        from .sandbox import run_sandboxed
+
+        return run_sandboxed(source, domain, problem, filename=filename, limits=limits)
     return constraints_from_source(source, domain, problem, filename=filename, trusted=trusted)
 
 
 def constraints_from_source(source: str, domain: Domain, problem: Problem | None = None, *,
-                            filename: str = "<constraints>",
-                            trusted: bool = True) -> ConstraintSet:
+                            filename: str = "<constraints>", trusted: bool = True,
+                            builtins: dict | None = None) -> ConstraintSet:
+    """Run ``source`` in this process. ``builtins`` replaces Python's builtins for the
+    file's code (the sandboxed child passes its small safe table)."""
     try:
         tree = ast.parse(source, filename=filename)
         code = compile(tree, filename, "exec")
@@ -43,6 +52,8 @@ def constraints_from_source(source: str, domain: Domain, problem: Problem | None
         raise ConstraintError(f"syntax error: {exc.msg}", filename=filename, line=exc.lineno,
                               column=exc.offset) from None
     namespace: dict = {"__name__": "coast_z3_constraints", "__file__": filename}
+    if builtins is not None:
+        namespace["__builtins__"] = builtins
     builder = ConstraintBuilder(domain, problem, filename=filename, trusted=trusted)
     try:
         exec(code, namespace)  # noqa: S102 - trusted files only, see the module docstring

@@ -16,7 +16,7 @@ from ..constraints.model import ConstraintSet
 from ..errors import UnknownBackend
 from ..planners import backend_info
 from ..streams.language import INF, Certificate, PDDLProblem, Solution
-from ..streams.problem import load
+from ..streams.problem import load, named_problem
 from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
 
@@ -72,7 +72,7 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3"
     if isinstance(constraints, ConstraintSet):
         rules = constraints
     elif constraints is not None:
-        rules = load_constraints(constraints, loaded.domain)
+        rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     chosen = (VizCoastMethod(feedback_size, revise) if method == "viz-coast"
               else IncrementalMethod())
     result = refine(loaded, chosen, name, max_time=max_time,

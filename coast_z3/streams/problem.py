@@ -97,6 +97,14 @@ def load(problem: PDDLProblem, seed: int = 0) -> LoadedProblem:
     return LoadedProblem(domain, streams, stream_map, init, goal, session)
 
 
+def named_problem(loaded: LoadedProblem) -> Problem:
+    """The problem's named objects (its ``constant_map``) as a :class:`Problem` with no facts:
+    what a constraints file is checked against, and what ``c.objects()`` lists."""
+    constants = {c.name for c in loaded.domain.constants}
+    return Problem("named", loaded.domain.name, tuple(
+        TypedName(name) for name in loaded.session.named() if name not in constants))
+
+
 def optimistic_problem(loaded: LoadedProblem, max_level: int = 3, copies=None, names=None
                        ) -> tuple[Problem, OptimisticFacts]:
     """The classical problem over the initial facts plus every optimistic certified fact."""

@@ -21,8 +21,9 @@ class Session:
         self._kept: list[Any] = []
         self._count = 0
         self._optimistic = 0
+        self._named: list[str] = []
         for name, value in (constant_map or {}).items():
-            self.intern(value, name=name.lower())
+            self._named.append(self.intern(value, name=name.lower()))
 
     @property
     def rng(self):
@@ -74,3 +75,7 @@ class Session:
 
     def objects(self) -> list[str]:
         return list(self._values)
+
+    def named(self) -> list[str]:
+        """The objects the user named (``constant_map``): what a constraints file can say."""
+        return list(self._named)

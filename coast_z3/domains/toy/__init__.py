@@ -13,6 +13,8 @@ no streams at all.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from ...streams.generator import from_gen_fn, from_test
 from ...streams.language import PDDLProblem
 
@@ -50,32 +52,49 @@ TABLE = (0.0, 20.0)
 GOAL = (12.0, 14.0)
 
 
-def _widths(n: int, rng) -> dict[str, float]:
-    widths = {"red": 1.0, "b1": 1.8}
-    for i in range(2, n):
-        widths[f"b{i}"] = float(rng.uniform(0.6, 1.2))
-    return widths
+@dataclass(frozen=True, slots=True)
+class ToyScene:
+    """The geometry of one toy problem: block widths and initial centres on the line, and
+    the regions (closed intervals). What the picture shows and the description states."""
+
+    widths: dict[str, float]
+    poses: dict[str, float]
+    regions: dict[str, tuple[float, float]]
+    goal_block: str = "red"
+    goal_region: str = "goal"
+
+    def contained(self, block: str, pose: float, region: tuple[float, float]) -> bool:
+        half = self.widths[block] / 2
+        return region[0] <= pose - half and pose + half <= region[1]
 
 
-def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
+def scene(n: int = 2, seed: int = 0) -> ToyScene:
+    """The scene of ``problem(n, seed)``: red at 2, the blocker ``b1`` centred in the goal,
+    clutter spaced along the table with seeded widths."""
     import numpy as np
 
     if not 2 <= n <= 8:
         raise ValueError("the toy line holds 2 to 8 blocks")
     rng = np.random.default_rng(seed)
-    widths = _widths(n, rng)
-    # initial poses: red at 2, the blocker centred in the goal, clutter spaced on the table
+    widths = {"red": 1.0, "b1": 1.8}
+    for i in range(2, n):
+        widths[f"b{i}"] = round(float(rng.uniform(0.6, 1.2)), 3)
     poses = {"red": 2.0, "b1": 13.0}
     x = 4.0
     for name in widths:
         if name not in poses:
             poses[name] = x
             x += 1.5
-    regions = {"table": TABLE, "goal": GOAL}
+    return ToyScene(widths, poses, {"table": TABLE, "goal": GOAL})
 
-    def contained(block: str, pose: float, region: tuple[float, float]) -> bool:
-        half = widths[block] / 2
-        return region[0] <= pose - half and pose + half <= region[1]
+
+def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
+    import numpy as np
+
+    geometry = scene(n, seed)
+    widths, regions = geometry.widths, geometry.regions
+    # the sampler's own generator, seeded apart from the scene's so both stay reproducible
+    rng = np.random.default_rng([seed, 1])
 
     def sample_pose(block, region):
         low, high = region[0] + widths[block] / 2, region[1] - widths[block] / 2
@@ -91,10 +110,10 @@ def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
     init = [("HandEmpty",)]
     for name in ("table", "goal"):
         init.append(("Region", regions[name]))
-    for block, pose in poses.items():
+    for block, pose in geometry.poses.items():
         init += [("Block", block), ("Pose", block, pose), ("AtPose", block, pose)]
         init += [("Contained", block, pose, r) for r in regions.values()
-                 if contained(block, pose, r)]
+                 if geometry.contained(block, pose, r)]
     stream_map = {"sample-pose": from_gen_fn(sample_pose), "test-cfree": from_test(cfree)}
     constant_map = {name: name for name in widths} | regions
     return PDDLProblem(DOMAIN, constant_map, STREAMS, stream_map, init, ("In", "red", GOAL))

@@ -1,0 +1,1 @@
+"""The visual reasoning module: VLM providers, prompts, the constraint-writing reasoner."""
