@@ -1,0 +1,125 @@
+"""Any OpenAI-compatible chat-completions server through the real ``openai`` SDK.
+
+This is how local models run (vLLM, ollama, llama.cpp server): ``base_url`` points at the
+server and a dummy key is used when none is set, since local servers ignore it. Images go
+as ``data:image/png;base64`` URLs; the system prompt is the first message.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from .base import (
+    Image,
+    Message,
+    ProviderConfigError,
+    ProviderError,
+    Reply,
+    RetryDecision,
+    Usage,
+    VLMConfig,
+    retry_after,
+    with_images,
+    with_retries,
+)
+
+DEFAULT_MODEL = "gpt-4o"
+LOCAL_KEY = "sk-local-no-key"
+_TRANSIENT = {408, 409, 429, 500, 502, 503, 504, 529}
+
+
+class OpenAIProvider:
+    name = "openai"
+    default_model = DEFAULT_MODEL
+
+    def __init__(self, config: VLMConfig | None = None, sleep=time.sleep) -> None:
+        self.config = config or VLMConfig()
+        self._sleep = sleep
+        self._client: Any = None
+
+    def _client_for(self, config: VLMConfig):
+        if self._client is None:
+            import openai
+
+            base_url = config.base_url or os.environ.get("OPENAI_BASE_URL")
+            key = config.api_key or os.environ.get("OPENAI_API_KEY")
+            if not key and not base_url:
+                raise ProviderConfigError(
+                    "the openai provider needs OPENAI_API_KEY, or --base-url of an "
+                    "OpenAI-compatible server (vLLM, ollama, llama.cpp), which needs no key")
+            self._client = openai.OpenAI(api_key=key or LOCAL_KEY, base_url=base_url,
+                                         max_retries=0, timeout=config.timeout_s)
+        return self._client
+
+    @staticmethod
+    def _content(message: Message) -> list[dict[str, Any]] | str:
+        if not message.images:
+            return message.text
+        parts: list[dict[str, Any]] = [{"type": "text", "text": message.text}]
+        parts += [{"type": "image_url", "image_url": {
+            "url": f"data:{image.media_type};base64,"
+                   f"{base64.b64encode(image.png).decode('ascii')}"}} for image in message.images]
+        return parts
+
+    def request(self, messages: Sequence[Message], config: VLMConfig, system: str
+                ) -> dict[str, Any]:
+        body: list[dict[str, Any]] = [{"role": "system", "content": system}] if system else []
+        body += [{"role": m.role, "content": self._content(m)} for m in messages]
+        kwargs: dict[str, Any] = {"model": config.model or DEFAULT_MODEL, "messages": body,
+                                  "max_tokens": config.max_tokens}
+        if config.effort:
+            kwargs["reasoning_effort"] = config.effort
+        if config.extra_body:
+            kwargs["extra_body"] = dict(config.extra_body)
+        return kwargs
+
+    def chat(self, messages: Sequence[Message], images: Sequence[Image] = (),
+             config: VLMConfig | None = None, *, system: str = "") -> Reply:
+        config = config or self.config
+        client = self._client_for(config)
+        kwargs = self.request(with_images(messages, images), config, system)
+        start = time.perf_counter()
+
+        def call():
+            if not config.streaming():
+                response = client.chat.completions.create(**kwargs)
+                if not getattr(response, "choices", None):
+                    raise ProviderError("the server's reply has no choices")
+                choice = response.choices[0]
+                usage = response.usage
+                return (choice.message.content or "", choice.finish_reason or "",
+                        response.model or "", usage)
+            text, finish, model, usage, chunks = [], "", "", None, 0
+            for chunk in client.chat.completions.create(stream=True, **kwargs):
+                chunks += 1
+                model = chunk.model or model
+                usage = getattr(chunk, "usage", None) or usage
+                for choice in chunk.choices or ():
+                    text.append(choice.delta.content or "")
+                    finish = choice.finish_reason or finish
+            if not chunks:
+                raise ProviderError("the server's streamed reply had no completion chunks "
+                                    "(not an OpenAI-compatible stream?)")
+            return "".join(text), finish, model, usage
+
+        (text, finish, model, usage), retries = with_retries(call, config, _classify,
+                                                             sleep=self._sleep)
+        return Reply(text, Usage(getattr(usage, "prompt_tokens", 0) or 0,
+                                 getattr(usage, "completion_tokens", 0) or 0),
+                     time.perf_counter() - start, model, retries, finish)
+
+
+def _classify(exc: BaseException) -> RetryDecision:
+    import openai
+
+    if isinstance(exc, openai.APIStatusError):
+        status = exc.status_code
+        return RetryDecision(status in _TRANSIENT or status >= 500, status,
+                             retry_after(getattr(exc.response, "headers", None)))
+    if isinstance(exc, openai.APIConnectionError):
+        return RetryDecision(True)
+    return RetryDecision(False)
