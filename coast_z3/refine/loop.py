@@ -18,7 +18,7 @@ from typing import Any
 
 from ..constraints.builder import ConstraintBuilder
 from ..constraints.model import ConstraintSet
-from ..errors import StreamFunctionError
+from ..errors import ConstraintError, StreamFunctionError
 from ..pddl.ground import ground
 from ..pddl.model import Atom, Problem, TypedName
 from ..pddl.validate import validate_plan
@@ -251,8 +251,9 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
                      stream_calls=samplers.calls, samples_discarded=samplers.discarded,
                      total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))
-        if hasattr(method, "revisions"):
-            stats["revisions"] = method.revisions
+        for counter in ("revisions", "relaxations", "repairs"):
+            if hasattr(method, counter):
+                stats[counter] = getattr(method, counter)
         return RefinementResult(plan, status, reason, failures, stats)
 
     try:
@@ -265,10 +266,26 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
                 # with fresh optimistic samples for the instances that failed
                 problem, facts = optimistic_problem(loaded, max_level, copies, names)
                 task = ground(*rewrite(loaded.domain, problem))
-            planned = task_planner.solve(task, constraints, deadline=deadline)
+            try:
+                planned = task_planner.solve(task, constraints, deadline=deadline)
+            except ConstraintError as error:  # the constraints do not apply to this task
+                stats["planning_time_s"] += time.perf_counter() - t0
+                repaired = getattr(method, "repair", None)
+                fixed = repaired(error, constraints) if repaired is not None else None
+                if fixed is None:
+                    raise
+                constraints = fixed
+                continue
             stats["planning_time_s"] += time.perf_counter() - t0
             stats["planner_calls"] += 1
             if not planned.status.solved:
+                relax = getattr(method, "relax", None)
+                if relax is not None and planned.status.json_status == "unsolvable":
+                    relaxed = relax(planned.reason, list(planned.diagnostics.get(
+                        "conflicting_constraints", ())), constraints)
+                    if relaxed is not None:
+                        constraints = relaxed
+                        continue
                 return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")

@@ -6,6 +6,11 @@ it calls the revision hook with the cached failures and the current constraints 
 fills the hook: it revises the constraints file). The hook returns the new constraint set, or
 None; without a hook, or when it returns None, the temporary blocks are dropped and blocks
 from then on are kept, as in ``incremental``.
+
+``feedback`` is the whole VLM side (:class:`Feedback`, e.g. the visual reasoner): besides
+``revise`` the loop calls ``relax`` when the planner finds no plan and ``repair`` when the
+planner cannot apply the constraints; a method without ``feedback`` has neither, and the
+loop ends there as it always did.
 """
 
 from __future__ import annotations
@@ -17,6 +22,17 @@ from typing import Protocol
 from ..constraints.model import Constraint, ConstraintSet
 
 ReviseHook = Callable[[list, ConstraintSet], "ConstraintSet | None"]
+
+
+class Feedback(Protocol):
+    """What the refinement loop can ask of a constraint writer (the VLM layer)."""
+
+    def revise(self, failures: list, constraints: ConstraintSet) -> ConstraintSet | None: ...
+
+    def relax(self, reason: str, conflicting: list, constraints: ConstraintSet
+              ) -> ConstraintSet | None: ...
+
+    def repair(self, error: Exception, constraints: ConstraintSet) -> ConstraintSet | None: ...
 
 
 class Method(Protocol):
@@ -38,11 +54,17 @@ class IncrementalMethod:
 class VizCoastMethod:
     name = "viz-coast"
 
-    def __init__(self, feedback_size: int = 5, revise: ReviseHook | None = None) -> None:
+    def __init__(self, feedback_size: int = 5, revise: ReviseHook | None = None,
+                 feedback: Feedback | None = None) -> None:
         if feedback_size < 1:
             raise ValueError("feedback_size must be at least 1")
+        if revise is not None and feedback is not None:
+            raise ValueError("give revise= or feedback=, not both")
         self.feedback_size = feedback_size
-        self.revise = revise
+        self.feedback = feedback
+        self.revise = feedback.revise if feedback is not None else revise
+        self.relaxations = 0
+        self.repairs = 0
         self.cache: list = []
         self.temporary: list[str] = []
         self.permanent = False
@@ -68,7 +90,38 @@ class VizCoastMethod:
         if not isinstance(revised, ConstraintSet):
             raise TypeError(f"the revision hook returned {type(revised).__name__}, not a "
                             "ConstraintSet or None")
-        return revised.without(*[c for c in revised.ids() if c.startswith("tmp-")])
+        return _strip_temporary(revised)
+
+    def relax(self, reason: str, conflicting: list, constraints: ConstraintSet
+              ) -> ConstraintSet | None:
+        """No plan: a less restrictive set from ``feedback``, or None (the loop stops)."""
+        if self.feedback is None:
+            return None
+        relaxed = self.feedback.relax(reason, conflicting, constraints)
+        if relaxed is None:
+            return None
+        self.relaxations += 1
+        return self._restart(relaxed)
+
+    def repair(self, error: Exception, constraints: ConstraintSet) -> ConstraintSet | None:
+        """The planner could not apply the constraints: a fixed set, or None (re-raise)."""
+        if self.feedback is None:
+            return None
+        repaired = self.feedback.repair(error, constraints)
+        if repaired is None:
+            return None
+        self.repairs += 1
+        return self._restart(repaired)
+
+    def _restart(self, constraints: ConstraintSet) -> ConstraintSet:
+        """A new file from the writer replaces the temporary blocks and the cache."""
+        self.cache.clear()
+        self.temporary.clear()
+        return _strip_temporary(constraints)
+
+
+def _strip_temporary(constraints: ConstraintSet) -> ConstraintSet:
+    return constraints.without(*[c for c in constraints.ids() if c.startswith("tmp-")])
 
 
 METHODS: dict[str, Callable[..., Method]] = {"incremental": IncrementalMethod,

@@ -50,9 +50,13 @@ def _planner_name(planner: str, stats: dict[str, Any]) -> str:
 def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3",
           constraints: str | os.PathLike | ConstraintSet | None = None,
           max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
-          feedback_size: int = 5, revise: Any = None,
+          feedback_size: int = 5, revise: Any = None, feedback: Any = None,
           **pddlstream_kwargs: Any) -> Solution:
-    """Plan and refine ``problem``; see the module docstring for the keywords."""
+    """Plan and refine ``problem``; see the module docstring for the keywords.
+
+    ``method="viz-coast"`` takes ``feedback`` (the VLM side: an object with ``revise``,
+    ``relax`` and ``repair``, e.g. :class:`coast_z3.vlm.VisualReasoner`) or a bare ``revise``
+    hook; ``feedback_size`` is the paper's K."""
     if method not in METHODS:
         raise ValueError(f"method {method!r} is not available yet; available: "
                          f"{', '.join(METHODS)}")
@@ -73,7 +77,9 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3"
         rules = constraints
     elif constraints is not None:
         rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
-    chosen = (VizCoastMethod(feedback_size, revise) if method == "viz-coast"
+    if method != "viz-coast" and (feedback is not None or revise is not None):
+        raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
+    chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
               else IncrementalMethod())
     result = refine(loaded, chosen, name, max_time=max_time,
                     max_failures=max_refinement_failures, constraints=rules)

@@ -105,6 +105,21 @@ def named_problem(loaded: LoadedProblem) -> Problem:
         TypedName(name) for name in loaded.session.named() if name not in constants))
 
 
+def problem_pddl(loaded: LoadedProblem, name: str = "example") -> str:
+    """The problem as PDDL text for people and VLMs: its objects, initial facts and goal,
+    with a comment giving the Python value behind each interned object (``; v3 = 13.0``)."""
+    from ..pddl.writer import problem_to_pddl
+
+    constants = {c.name for c in loaded.domain.constants}
+    named = set(loaded.session.named())
+    objects = [o for o in loaded.session.objects()
+               if o not in constants and not loaded.session.is_optimistic(o)]
+    legend = [f"; {o} = {loaded.session.value(o)!r}" for o in objects if o not in named]
+    problem = Problem(name, loaded.domain.name, tuple(TypedName(o) for o in objects),
+                      tuple(sorted(loaded.init, key=str)), goal=loaded.goal)
+    return "\n".join(legend + [problem_to_pddl(problem)])
+
+
 def optimistic_problem(loaded: LoadedProblem, max_level: int = 3, copies=None, names=None
                        ) -> tuple[Problem, OptimisticFacts]:
     """The classical problem over the initial facts plus every optimistic certified fact."""
