@@ -167,9 +167,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- solve
 
-SOLVE_DOMAINS = ("toy",)  # the PyBullet domains (shelf, packing, cooking) come with their issue
-
-
 def _readable(value: Any) -> Any:
     """A plan argument as JSON: numbers and strings as they are, sequences as lists."""
     if isinstance(value, (bool, int, float, str)) or value is None:
@@ -180,41 +177,80 @@ def _readable(value: Any) -> Any:
     return tolist() if callable(tolist) else str(value)
 
 
+METHODS = ("incremental", "viz-coast", "no-feedback", "vlm-only")
+METHOD_HELP = {
+    "incremental": "one state-action block per refinement failure, growing horizon (IDTMP)",
+    "viz-coast": "VLM-written constraints before search, feedback from planning "
+                 "(with --provider; without one, temporary blocks only)",
+    "no-feedback": "viz-coast, but every failure starts a fresh VLM conversation",
+    "vlm-only": "the VLM writes the task plan itself; streams ground it"}
+
+
+def _provider(args: argparse.Namespace):
+    """The VLM provider the options ask for, or None without --provider."""
+    if not getattr(args, "provider", None):
+        return None, None
+    from .vlm.run import make_provider
+
+    return make_provider(args.provider, model=args.model, base_url=args.base_url,
+                         script=args.script, replay=args.replay, max_tokens=args.max_tokens,
+                         effort=args.effort, thinking_budget=args.thinking_budget)
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     """One TAMP problem of a bundled domain with the refinement loop."""
-    from .errors import CoastZ3Error
+    from .domains.registry import get_domain
 
-    if args.domain not in SOLVE_DOMAINS:
-        raise CoastZ3Error(f"unknown domain {args.domain!r} for solve; available: "
-                           f"{', '.join(SOLVE_DOMAINS)}")
-    from .domains import toy
-    from .refine.solve import solve
-
-    try:
-        index = int(args.problem)
-    except ValueError:
-        raise CoastZ3Error(f"--problem is an index 0-29 of the {args.domain} benchmark set "
-                           f"(a problem file is not supported for {args.domain})") from None
-    try:
-        problem = toy.benchmark_problem(index)
-    except ValueError as error:
-        raise CoastZ3Error(str(error)) from None
+    bundled = get_domain(args.domain)
+    index = bundled.check_index(_index(args))
+    provider, config = _provider(args)
+    if args.method in ("no-feedback", "vlm-only") and provider is None:
+        raise CoastZ3Error(f"--method {args.method} needs a VLM: --provider anthropic|openai|"
+                           "scripted|replay")
     start = time.perf_counter()
-    solution = solve(problem, method=args.method, planner=args.planner,
-                     constraints=args.constraints, max_time=args.time_limit or 600.0,
-                     seed=args.seed)
+    if provider is not None or args.method in ("no-feedback", "vlm-only"):
+        from .vlm.base import ProviderError
+        from .vlm.run import solve_with_vlm
+
+        method = "viz-coast" if args.method == "incremental" else args.method
+        if args.method == "incremental":
+            raise CoastZ3Error("--provider is for the VLM methods (viz-coast, no-feedback, "
+                               "vlm-only), not incremental")
+        try:
+            solution = solve_with_vlm(args.domain, index, method, provider, config,
+                                      planner=args.planner, constraints_file=args.constraints,
+                                      seed=args.seed, max_time=args.time_limit or 600.0,
+                                      feedback_size=args.feedback_size,
+                                      transcript=args.transcript)
+        except ProviderError as error:
+            total = time.perf_counter() - start
+            _emit(args, _result_payload("error", f"VLM call failed: {error}", time_s=total,
+                                        stats={"method": method, "planner": args.planner}),
+                  f"no plan: VLM call failed: {error}")
+            return EXIT_NOT_SOLVED
+    else:
+        from .refine.solve import solve
+
+        solution = solve(bundled.problem(index), method=args.method, planner=args.planner,
+                         constraints=args.constraints, max_time=args.time_limit or 600.0,
+                         seed=args.seed, feedback_size=args.feedback_size)
     total = time.perf_counter() - start
     s = solution.stats
     stats = {"refinement_failures": s.get("refinement_failures", 0),
              "planning_time_s": round(s.get("planning_time_s", 0.0), 6),
              "sampling_time_s": round(s.get("sampling_time_s", 0.0), 6),
-             "prompting_time_s": 0.0, "total_time_s": round(s.get("total_time_s", total), 6),
+             "prompting_time_s": round(s.get("prompting_time_s", 0.0), 6),
+             "total_time_s": round(s.get("total_time_s", total), 6),
              "planner_calls": s.get("planner_calls", 0),
              "constraints_learned": s.get("constraints_learned", 0),
              "method": args.method, "planner": s.get("planner", args.planner),
              "domain": args.domain, "problem": index}
+    for key in ("revisions", "relaxations", "repairs", "vlm"):
+        if key in s:
+            stats[key] = s[key]
     if solution.plan is None:
-        status = "timeout" if s.get("status") == "timeout" else "unsolvable"
+        status = s.get("status")
+        status = status if status in ("timeout", "error") else "unsolvable"
         _emit(args, _result_payload(status, s.get("reason", ""), time_s=total, stats=stats),
               f"no plan ({status}): {s.get('reason', '')}")
         return EXIT_NOT_SOLVED
@@ -224,6 +260,59 @@ def cmd_solve(args: argparse.Namespace) -> int:
                  f"failure(s), {total:.2f} s ({args.method}, {stats['planner']})")
     _emit(args, _result_payload("solved", s.get("reason", ""), steps, solution.cost, total,
                                 stats), "\n".join(lines))
+    return EXIT_OK
+
+
+def cmd_infer(args: argparse.Namespace) -> int:
+    """The VLM writes a constraints file for a bundled domain (two steps plus debug turns)."""
+    from .domains.registry import get_domain
+    from .vlm.base import ProviderError
+    from .vlm.run import infer_constraints
+
+    index = get_domain(args.domain).check_index(_index(args))
+    provider, config = _provider(args)
+    start = time.perf_counter()
+    try:
+        result = infer_constraints(args.domain, index, provider, config, out=args.out,
+                                   transcript=args.transcript)
+    except ProviderError as error:
+        _emit(args, {"status": "error", "reason": f"VLM call failed: {error}",
+                     "time_s": round(time.perf_counter() - start, 6)},
+              f"VLM call failed: {error}")
+        return EXIT_NOT_SOLVED
+    stats = result.reasoner.stats
+    payload = {"status": "ok" if result.constraints is not None else "rejected",
+               "reason": "" if result.constraints is not None else
+               (stats["budget_exhausted"] or "no version of the file was accepted"),
+               "out": result.out, "transcript": result.transcript,
+               "constraints": result.constraints.ids() if result.constraints else [],
+               "time_s": round(time.perf_counter() - start, 6), "stats": stats}
+    if result.constraints is None:
+        _emit(args, payload, f"no usable constraints file: {payload['reason']} (transcript: "
+                             f"{result.transcript})")
+        return EXIT_NOT_SOLVED
+    _emit(args, payload, f"wrote {result.out}: {len(result.constraints.constraints)} "
+                         f"constraint(s) after {stats['prompts']} prompt(s), "
+                         f"{stats['prompting_time_s']:.1f} s (transcript: {result.transcript})")
+    return EXIT_OK
+
+
+def cmd_transcript_show(args: argparse.Namespace) -> int:
+    from .vlm.transcript import show
+
+    try:
+        text = show(args.file)
+    except OSError as error:
+        raise CoastZ3Error(f"cannot read {args.file}: {error.strerror}") from None
+    sys.stdout.write(text + "\n")
+    return EXIT_OK
+
+
+def cmd_list_methods(args: argparse.Namespace) -> int:
+    rows = [{"name": name, "description": METHOD_HELP[name],
+             "needs_vlm": name in ("no-feedback", "vlm-only")} for name in METHODS]
+    _emit(args, {"status": "ok", "methods": rows},
+          "\n".join(f"{r['name']:<12} {r['description']}" for r in rows))
     return EXIT_OK
 
 
@@ -339,13 +428,54 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.set_defaults(func=cmd_plan)
 
+    def vlm(p: argparse.ArgumentParser) -> None:
+        g = p.add_argument_group("VLM")
+        g.add_argument("--provider", default=None,
+                       help="anthropic (default model), openai (any OpenAI-compatible server), "
+                            "scripted (--script), replay (--replay)")
+        g.add_argument("--model", default=None, help="model name (provider default if unset)")
+        g.add_argument("--base-url", default=None, metavar="U",
+                       help="server URL (ANTHROPIC_BASE_URL / OPENAI_BASE_URL also work)")
+        g.add_argument("--max-tokens", type=int, default=None)
+        g.add_argument("--effort", default=None, help="reasoning effort passed through")
+        g.add_argument("--thinking-budget", type=int, default=None, metavar="N",
+                       help="Anthropic extended thinking budget in tokens (>= 1024)")
+        g.add_argument("--transcript", default=None, metavar="FILE",
+                       help="write the conversation here (JSONL, images beside)")
+        g.add_argument("--script", default=None, metavar="FILE",
+                       help="scripted provider: a JSON list of reply texts")
+        g.add_argument("--replay", default=None, metavar="FILE",
+                       help="replay provider: the transcript to re-run")
+
     p = sub.add_parser("solve", help="one TAMP problem of a bundled domain (refinement loop)")
     p.add_argument("--domain", default="toy", help="bundled domain (default toy)")
     p.add_argument("--problem", default="0", help="index 0-29 in the benchmark set")
-    p.add_argument("--method", default="incremental", choices=("incremental", "viz-coast"))
+    p.add_argument("--method", default="incremental", choices=METHODS)
+    p.add_argument("--feedback-size", type=int, default=5, metavar="K",
+                   help="viz-coast: refinement failures cached before the VLM revises")
     planning(p)
+    vlm(p)
     common(p)
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("infer", help="the VLM writes a constraints file for a domain")
+    p.add_argument("--domain", default="toy")
+    p.add_argument("--problem", default="0", help="the example problem shown to the VLM")
+    p.add_argument("--out", required=True, metavar="FILE", help="the constraints file to write")
+    vlm(p)
+    p.set_defaults(provider="anthropic")
+    common(p)
+    p.set_defaults(func=cmd_infer)
+
+    p = sub.add_parser("transcript", help="VLM transcripts")
+    tsub = p.add_subparsers(dest="transcript_command", metavar="SUBCOMMAND", required=True)
+    q = tsub.add_parser("show", help="print a transcript readably")
+    q.add_argument("file")
+    q.set_defaults(func=cmd_transcript_show)
+
+    p = sub.add_parser("list-methods", help="the refinement methods")
+    common(p)
+    p.set_defaults(func=cmd_list_methods)
 
     p = sub.add_parser("validate", help="check a plan against a domain and problem")
     p.add_argument("domain")

@@ -204,7 +204,7 @@ def test_solve_json_contract(capsys, tmp_path):
 @pytest.mark.parametrize("argv,message", [
     (["solve", "--domain", "kitchen"], "unknown domain 'kitchen'"),
     (["solve", "--problem", "30"], "problems 0 to 29"),
-    (["solve", "--problem", "p.pddl"], "is an index 0-29"),
+    (["solve", "--problem", "p.pddl"], "is an index into the toy benchmark set"),
 ])
 def test_solve_bad_input_exit_2(capsys, argv, message):
     assert main(argv) == 2

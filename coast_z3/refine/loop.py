@@ -218,6 +218,53 @@ def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
     return 0
 
 
+@dataclass(frozen=True, slots=True)
+class PlanRefinement:
+    """One task plan's refinement: the plan over real values (``failure`` None), or the
+    failure; also the symbolic plan, its stream plan and the result that failed."""
+
+    symbolic: list[tuple[str, tuple[str, ...]]]
+    ordered: list[StreamResult]
+    plan: list[Action] | None = None
+    preimage: list[tuple] = field(default_factory=list)
+    failure: RefinementFailure | None = None
+    failed: StreamResult | None = None
+
+
+def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers,
+                attempts: int) -> PlanRefinement:
+    """Refine the ground optimistic plan ``actions``: its stream plan, sampled in order;
+    on success the plan over real values (re-validated on real facts), otherwise the
+    refinement failure (the stream, the step that first relies on it, the state there)."""
+    plan = [(a.name, a.args) for a in actions]
+    states = _states(task, actions)
+    ordered = stream_plan(loaded.domain, plan, facts, states)
+    bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts)
+    if failed is None:
+        _check_refined(loaded, plan, ordered, bindings)
+
+        def real(terms):
+            return tuple(loaded.session.value(bindings.get(a, a)) for a in terms)
+
+        preimage = [(atom.predicate, *real(atom.args))
+                    for result in ordered for atom in result.certified]
+        return PlanRefinement(plan, ordered, [Action(name, real(args)) for name, args in plan],
+                              preimage)
+    step = _first_use(loaded, plan, failed, states)
+    state = task.initial_state()
+    for action in actions[:step]:
+        state = task.apply(action, state)
+    known = {pr.name for pr in loaded.domain.predicates}  # not a rewrite's auxiliaries
+    symbolic = frozenset(task.facts[f] for f in state
+                         if f not in task.derived and task.facts[f].predicate in known)
+    failure = RefinementFailure(
+        failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
+                                  for x in failed.inputs),
+        step, plan[step], symbolic,
+        f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan))
+    return PlanRefinement(plan, ordered, failure=failure, failed=failed)
+
+
 def refine_incremental(loaded: LoadedProblem, planner: str = "z3",
                        **options: Any) -> RefinementResult:
     """Solve ``loaded`` with the ``incremental`` method (see :func:`refine`)."""
@@ -289,33 +336,15 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
                 return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
-            plan = [(a.name, a.args) for a in planned.plan]
-            states = _states(task, planned.plan)
-            ordered = stream_plan(loaded.domain, plan, facts, states)
-            bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts)
-            if failed is None:
-                _check_refined(loaded, plan, ordered, bindings)
-
-                def real(terms, bindings=bindings):
-                    return tuple(loaded.session.value(bindings.get(a, a)) for a in terms)
-
-                stats["preimage"] = [(atom.predicate, *real(atom.args))
-                                     for result in ordered for atom in result.certified]
-                refined = [Action(name, real(args)) for name, args in plan]
-                return finish(refined, "solved", f"plan of {len(refined)} action(s) after "
-                              f"{len(failures)} refinement failure(s)")
-            step = _first_use(loaded, plan, failed, states)
-            state = task.initial_state()
-            for action in planned.plan[:step]:
-                state = task.apply(action, state)
-            known = {pr.name for pr in loaded.domain.predicates}  # not a rewrite's auxiliaries
-            symbolic = frozenset(task.facts[f] for f in state
-                                 if f not in task.derived and task.facts[f].predicate in known)
-            failures.append(RefinementFailure(
-                failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
-                                          for x in failed.inputs),
-                step, plan[step], symbolic,
-                f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan)))
+            attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts)
+            if attempt.failure is None:
+                stats["preimage"] = attempt.preimage
+                return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
+                              f"after {len(failures)} refinement failure(s)")
+            failures.append(attempt.failure)
+            plan, ordered, failed = attempt.symbolic, attempt.ordered, attempt.failed
+            step = attempt.failure.step
+            symbolic = attempt.failure.state
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             c = ConstraintBuilder(loaded.domain)

@@ -21,6 +21,7 @@ from ..errors import CoastZ3Error
 
 log = logging.getLogger("coast_z3.vlm")
 T = TypeVar("T")
+DEFAULT_MAX_TOKENS = 16000
 
 
 class ProviderError(CoastZ3Error):
@@ -85,7 +86,7 @@ class VLMConfig:
     non-streaming calls). The key is never written to transcripts."""
 
     model: str = ""
-    max_tokens: int = 16000
+    max_tokens: int = DEFAULT_MAX_TOKENS
     timeout_s: float = 600.0
     max_retries: int = 4
     backoff_s: float = 1.0

@@ -40,6 +40,7 @@ class OpenAIProvider:
         self.config = config or VLMConfig()
         self._sleep = sleep
         self._client: Any = None
+        self._client_for(self.config)  # a missing key is an error now, not at the first call
 
     def _client_for(self, config: VLMConfig):
         if self._client is None:

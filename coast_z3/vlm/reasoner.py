@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import logging
 import os
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,10 +28,11 @@ from typing import Any
 from ..constraints.model import ConstraintSet
 from ..constraints.sandbox import SandboxLimits, run_sandboxed
 from ..errors import ConstraintError
-from .base import Image, Message, ProviderError, VLMConfig, VLMProvider
+from .base import Image, ProviderError, VLMConfig, VLMProvider
 from .context import ReasoningContext
+from .conversation import Conversation
 from .prompts import extract_constraints_file, render, template
-from .transcript import RecordingProvider, Transcript
+from .transcript import Transcript
 
 log = logging.getLogger("coast_z3.vlm")
 
@@ -63,79 +63,37 @@ class VisualReasoner:
                  out_dir: str | os.PathLike | None = None,
                  limits: ReasonerLimits | None = None, sandbox: SandboxLimits | None = None,
                  fresh_conversations: bool = False) -> None:
-        self.provider = provider
         self.context = context
-        self.config = config or VLMConfig()
-        self.transcript = transcript
-        self._recorder = (RecordingProvider(provider, transcript)
-                          if transcript is not None else None)
-        self.out_dir = Path(out_dir) if out_dir is not None else None
         self.limits = limits or ReasonerLimits()
+        self.talk = Conversation(provider, template("system").strip(), config,
+                                 transcript=transcript, max_prompts=self.limits.max_prompts,
+                                 max_prompt_time_s=self.limits.max_prompt_time_s)
+        self.transcript = transcript
+        self.out_dir = Path(out_dir) if out_dir is not None else None
         self.sandbox = sandbox
         self.fresh_conversations = fresh_conversations
-        self.system = template("system").strip()
-        self.messages: list[Message] = []
         self.versions: list[ConstraintVersion] = []
         self.current: ConstraintSet | None = None
         self.current_source: str | None = None
         self.problem: Any = context.problem_index
-        self.counts = {"infer": 0, "debug": 0, "relax": 0, "revise": 0, "repair": 0}
-        self.prompts = 0
-        self.prompting_time_s = 0.0
-        self.tokens = [0, 0]
-        self.retries = 0
-        self.conversations = 0
-        self.exhausted: str | None = None
         self.errors: list[str] = []
 
-    # ------------------------------------------------------------------ stats
+    @property
+    def conversations(self) -> int:
+        return self.talk.conversations
+
     @property
     def stats(self) -> dict[str, Any]:
-        return {"prompts": self.prompts, "prompting_time_s": round(self.prompting_time_s, 6),
-                "input_tokens": self.tokens[0], "output_tokens": self.tokens[1],
-                "retries": self.retries, "conversations": self.conversations,
-                "versions": len(self.versions),
-                "accepted_versions": sum(v.accepted for v in self.versions),
-                "prompts_by_stage": dict(self.counts), "budget_exhausted": self.exhausted,
-                "provider_errors": list(self.errors)}
+        return self.talk.stats | {
+            "versions": len(self.versions),
+            "accepted_versions": sum(v.accepted for v in self.versions),
+            "provider_errors": list(self.errors)}
+
+    def _ask(self, text: str, stage: str, images: Sequence[Image] = ()) -> str | None:
+        return self.talk.ask(text, stage, images)
 
     def _event(self, what: str, **data: Any) -> None:
-        if self.transcript is not None:
-            self.transcript.write("event", what=what, **data)
-
-    # ------------------------------------------------------------------ talking
-    def _ask(self, text: str, stage: str, images: Sequence[Image] = ()) -> str | None:
-        """One turn; None when a cap is reached (recorded in ``exhausted``)."""
-        if self.prompts >= self.limits.max_prompts:
-            self.exhausted = f"prompt limit of {self.limits.max_prompts} reached"
-        elif self.prompting_time_s >= self.limits.max_prompt_time_s:
-            self.exhausted = f"prompting time limit of {self.limits.max_prompt_time_s:g} s reached"
-        if self.exhausted:
-            self._event("budget exhausted", reason=self.exhausted, stage=stage)
-            return None
-        self.messages.append(Message("user", text, tuple(images)))
-        self.prompts += 1
-        self.counts[stage] += 1
-        start = time.perf_counter()
-        try:
-            if self._recorder is not None:
-                reply = self._recorder.chat(self.messages, config=self.config,
-                                            system=self.system,
-                                            conversation=f"c{self.conversations}")
-            else:
-                reply = self.provider.chat(self.messages, config=self.config,
-                                           system=self.system)
-        finally:
-            self.prompting_time_s += time.perf_counter() - start
-        self.retries += reply.retries
-        self.tokens[0] += reply.usage.input_tokens
-        self.tokens[1] += reply.usage.output_tokens
-        self.messages.append(Message("assistant", reply.text))
-        return reply.text
-
-    def _new_conversation(self) -> None:
-        self.messages = []
-        self.conversations += 1
+        self.talk.event(what, **data)
 
     # ------------------------------------------------------------------ files
     def _validate(self, source: str, stage: str) -> ConstraintSet:
@@ -192,7 +150,7 @@ class VisualReasoner:
     # ------------------------------------------------------------------ the stages
     def infer(self) -> ConstraintSet | None:
         """Steps 1 and 2 in a new conversation; the accepted constraint set, or None."""
-        self._new_conversation()
+        self.talk.restart()
         ctx = self.context
         try:
             analysis = self._ask(render(
@@ -212,11 +170,11 @@ class VisualReasoner:
               constraints: ConstraintSet) -> ConstraintSet | None:
         """No plan under the constraints: ask for a less restrictive file."""
         del constraints
-        if self.counts["relax"] >= self.limits.relax_attempts:
+        if self.talk.by_stage["relax"] >= self.limits.relax_attempts:
             return None
         self._event("no plan", reason=reason, conflicting=[c.get("id") for c in conflicting])
         if self.fresh_conversations:
-            self.counts["relax"] += 1
+            self.talk.by_stage["relax"] += 1
             return self._fresh()
         lines = [f"- {c.get('id')} ({c.get('kind')}, line {c.get('line')}): "
                  f"{c.get('reason') or 'no reason given'}\n    {_line(self.current_source, c)}"
@@ -230,12 +188,12 @@ class VisualReasoner:
                ) -> ConstraintSet | None:
         """K refinement failures under the constraints: ask for a revision from all of them."""
         del constraints
-        if self.counts["revise"] >= self.limits.revisions:
+        if self.talk.by_stage["revise"] >= self.limits.revisions:
             return None
         self._event("refinement failures", count=len(failures),
                     streams=[getattr(f, "stream", "?") for f in failures])
         if self.fresh_conversations:
-            self.counts["revise"] += 1
+            self.talk.by_stage["revise"] += 1
             return self._fresh()
         entries = "\n\n".join(format_failure(i + 1, f) for i, f in enumerate(failures))
         return self._feedback(render("revise", problem=self.problem, count=len(failures),
@@ -244,11 +202,11 @@ class VisualReasoner:
     def repair(self, error: Exception, constraints: ConstraintSet) -> ConstraintSet | None:
         """The planner raised while applying the constraints: send the error."""
         del constraints
-        if self.counts["repair"] >= self.limits.repairs:
+        if self.talk.by_stage["repair"] >= self.limits.repairs:
             return None
         self._event("constraints error", error=str(error))
         if self.fresh_conversations:
-            self.counts["repair"] += 1
+            self.talk.by_stage["repair"] += 1
             return self._fresh()
         return self._feedback(render("repair", problem=self.problem, error=str(error)), "repair")
 
