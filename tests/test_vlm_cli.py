@@ -43,20 +43,30 @@ def test_infer_with_a_script_writes_the_file_transcript_and_versions(tmp_path, c
     assert "constraints version 1 rejected" in shown and "version 2 accepted" in shown
 
 
-def test_infer_through_the_anthropic_sdk_sends_the_image(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("provider", ["anthropic", "openai"])
+def test_infer_through_the_real_sdks_sends_the_image(tmp_path, capsys, monkeypatch, provider):
     server = FakeVLMServer()
     try:
         server.outcomes = [reply(ANALYSIS), reply(GOOD)]
         monkeypatch.setenv("ANTHROPIC_API_KEY", "test-key")
         out = tmp_path / "c.py"
-        code = main(["infer", "--provider", "anthropic", "--model", "claude-test",
-                     "--base-url", server.url, "--out", str(out), "--json"])
+        url = server.url if provider == "anthropic" else server.url + "/v1"
+        code = main(["infer", "--provider", provider, "--model", "vlm-test",
+                     "--base-url", url, "--out", str(out), "--json"])
         assert code == 0, capsys.readouterr()
         first = server.requests[0]["body"]
-        blocks = first["messages"][0]["content"]
-        assert blocks[0]["type"] == "image" and blocks[0]["source"]["media_type"] == "image/png"
-        assert first["model"] == "claude-test" and "refinement" in first["system"]
-        assert len(server.requests[1]["body"]["messages"]) == 3
+        assert first["model"] == "vlm-test"
+        if provider == "anthropic":
+            blocks = first["messages"][0]["content"]
+            assert blocks[0]["type"] == "image"
+            assert blocks[0]["source"]["media_type"] == "image/png"
+            assert "refinement" in first["system"]
+            assert len(server.requests[1]["body"]["messages"]) == 3
+        else:
+            system, user = first["messages"]
+            assert system["role"] == "system" and "refinement" in system["content"]
+            assert user["content"][1]["image_url"]["url"].startswith("data:image/png;base64,")
+            assert len(server.requests[1]["body"]["messages"]) == 4
         assert "goal-occupied" in out.read_text()
     finally:
         server.close()

@@ -159,3 +159,14 @@ def test_replay_reproduces_a_recorded_run(context, tmp_path):
     other = context_for("toy", 5)  # a different scene: the requests differ, replay refuses
     with pytest.raises(Exception, match="diverged"):
         VisualReasoner(ReplayProvider(path), other).infer()
+
+
+def test_constraints_persist_across_problems_of_a_domain():
+    from coast_z3.vlm.run import solve_with_vlm
+
+    provider = ScriptedProvider([ANALYSIS, GOOD])
+    reasoner = VisualReasoner(provider, context_for("toy", 0))
+    for index in (0, 5, 10):
+        solution = solve_with_vlm("toy", index, "viz-coast", provider, reasoner=reasoner)
+        assert solution.plan is not None and solution.stats["refinement_failures"] == 0
+    assert len(provider.calls) == 2  # prompted once, on the first problem
