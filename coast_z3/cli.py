@@ -194,7 +194,8 @@ def _provider(args: argparse.Namespace):
 
     return make_provider(args.provider, model=args.model, base_url=args.base_url,
                          script=args.script, replay=args.replay, max_tokens=args.max_tokens,
-                         effort=args.effort, thinking_budget=args.thinking_budget)
+                         effort=args.effort, thinking_budget=args.thinking_budget,
+                         timeout_s=args.timeout)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -437,6 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--base-url", default=None, metavar="U",
                        help="server URL (ANTHROPIC_BASE_URL / OPENAI_BASE_URL also work)")
         g.add_argument("--max-tokens", type=int, default=None)
+        g.add_argument("--timeout", type=float, default=None, metavar="S",
+                       help="seconds per VLM request (default 600)")
         g.add_argument("--effort", default=None, help="reasoning effort passed through")
         g.add_argument("--thinking-budget", type=int, default=None, metavar="N",
                        help="Anthropic extended thinking budget in tokens (>= 1024)")

@@ -186,3 +186,18 @@ def test_scripted_replies_can_depend_on_the_conversation():
     assert provider.chat([Message("user", "a")]).text == "seen 1"
     with pytest.raises(ProviderError, match="no reply left"):
         provider.chat([Message("user", "b")])
+
+
+def test_options_reach_the_sdk_clients():
+    from coast_z3.vlm.run import make_provider
+
+    anthropic, config = make_provider("anthropic", api_key="k", timeout_s=7,
+                                      thinking_budget=2048, effort="low", max_tokens=900)
+    assert anthropic._client.timeout == 7 and anthropic._client.max_retries == 0
+    request = anthropic.request([Message("user", "x")], config, "sys")
+    assert request["thinking"] == {"type": "enabled", "budget_tokens": 2048}
+    assert request["max_tokens"] == 900 and not config.streaming()
+    openai, _ = make_provider("openai", base_url="http://127.0.0.1:9/v1", timeout_s=9)
+    assert openai._client.timeout == 9
+    with pytest.raises(ProviderConfigError, match="at least 1024"):
+        make_provider("anthropic", api_key="k", thinking_budget=10)

@@ -22,6 +22,7 @@ from ..errors import CoastZ3Error
 log = logging.getLogger("coast_z3.vlm")
 T = TypeVar("T")
 DEFAULT_MAX_TOKENS = 16000
+DEFAULT_TIMEOUT_S = 600.0
 
 
 class ProviderError(CoastZ3Error):
@@ -87,7 +88,7 @@ class VLMConfig:
 
     model: str = ""
     max_tokens: int = DEFAULT_MAX_TOKENS
-    timeout_s: float = 600.0
+    timeout_s: float = DEFAULT_TIMEOUT_S
     max_retries: int = 4
     backoff_s: float = 1.0
     max_backoff_s: float = 60.0

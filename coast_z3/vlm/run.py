@@ -22,7 +22,14 @@ from ..errors import CoastZ3Error
 from ..refine.solve import solve
 from ..streams.language import INF, Certificate, Solution
 from ..streams.problem import load, named_problem
-from .base import DEFAULT_MAX_TOKENS, ProviderConfigError, VLMConfig, VLMProvider, create_provider
+from .base import (
+    DEFAULT_MAX_TOKENS,
+    DEFAULT_TIMEOUT_S,
+    ProviderConfigError,
+    VLMConfig,
+    VLMProvider,
+    create_provider,
+)
 from .baselines import solve_vlm_only
 from .context import context_for
 from .reasoner import ReasonerLimits, VisualReasoner
@@ -35,7 +42,8 @@ def make_provider(name: str, *, model: str | None = None, base_url: str | None =
                   api_key: str | None = None, script: str | os.PathLike | None = None,
                   replay: str | os.PathLike | None = None, max_tokens: int | None = None,
                   effort: str | None = None, thinking_budget: int | None = None,
-                  stream: bool | None = None) -> tuple[VLMProvider, VLMConfig]:
+                  stream: bool | None = None, timeout_s: float | None = None
+                  ) -> tuple[VLMProvider, VLMConfig]:
     thinking = None
     if thinking_budget:
         if thinking_budget < 1024:
@@ -43,7 +51,8 @@ def make_provider(name: str, *, model: str | None = None, base_url: str | None =
         thinking = {"type": "enabled", "budget_tokens": int(thinking_budget)}
     config = VLMConfig(model=model or "", base_url=base_url, api_key=api_key,
                        max_tokens=max_tokens or DEFAULT_MAX_TOKENS, effort=effort,
-                       thinking=thinking, stream=stream)
+                       thinking=thinking, stream=stream,
+                       timeout_s=timeout_s or DEFAULT_TIMEOUT_S)
     if name == "scripted":
         if script is None:
             raise ProviderConfigError("the scripted provider needs --script FILE (a JSON list "
