@@ -128,3 +128,8 @@ class PlannerError(CoastZ3Error):
 
 class UnknownBackend(PlannerError):
     """No planner backend is registered under the requested name."""
+
+
+class SimError(CoastZ3Error):
+    """A simulation request that cannot be met: an unknown body or robot name, a body added
+    twice, an attachment that does not exist."""

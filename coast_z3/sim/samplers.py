@@ -1,0 +1,156 @@
+"""Grasps of boxes and placements of boxes: on a surface, inside a container, on a block.
+
+A :class:`Grasp` is the tool's pose in the object's frame, with the approach direction (the
+tool's z axis: from the gripper into the object) and a pre-grasp distance back along it. Box
+grasps come from the faces the fingers can span (the Panda opens 8 cm), two finger
+orientations each; ``allowed`` keeps only approaches within ``tolerance`` of the given world
+directions, e.g. ``[(1, 0, 0)]`` for a shelf open towards -x (the gripper moves in +x).
+Placements sample the footprint uniformly inside a region of a support's top surface, with a
+yaw from ``yaws``, and keep only poses that are clear of every other body.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from ..errors import SimError
+from .geometry import Pose, Vec3, matrix_pose, matrix_quat, multiply
+from .world import World
+
+MAX_OPENING = 0.08  # the Panda's finger span
+
+
+@dataclass(frozen=True, slots=True)
+class Grasp:
+    body: str
+    tool_in_body: Pose  # the tool frame in the object frame
+    approach_local: Vec3  # approach direction in the object frame (tool z)
+    pregrasp: float = 0.08  # metres back along the approach
+
+    def tool_pose(self, body_pose: Pose) -> Pose:
+        return multiply(body_pose, self.tool_in_body)
+
+    def pregrasp_pose(self, body_pose: Pose) -> Pose:
+        back = Pose((0.0, 0.0, -self.pregrasp))
+        return multiply(self.tool_pose(body_pose), back)
+
+    def approach(self, body_pose: Pose) -> np.ndarray:
+        return body_pose.matrix()[:3, :3] @ np.array(self.approach_local)
+
+
+def box_grasps(world: World, body: str, *, allowed: Sequence[Vec3] | None = None,
+               tolerance_deg: float = 30.0, depth: float = 0.0, pregrasp: float = 0.08,
+               pose: Pose | None = None) -> list[Grasp]:
+    """Every box grasp of ``body`` whose approach (at ``pose``, default its current pose)
+    is within ``tolerance_deg`` of one of the ``allowed`` world directions (all if None).
+    ``depth`` moves the tool point from the centre back towards the approached face."""
+    info = world.body(body)
+    if len(info.parts) != 1:
+        raise SimError(f"{body!r} is not a box (it has {len(info.parts)} parts)")
+    size = np.array(info.size)
+    pose = world.pose(body) if pose is None else pose
+    rotation = pose.matrix()[:3, :3]
+    grasps: list[Grasp] = []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            approach = np.zeros(3)
+            approach[axis] = sign
+            world_direction = rotation @ approach
+            if allowed is not None and not any(
+                    np.degrees(np.arccos(np.clip(world_direction @ (np.array(d)
+                                                                    / np.linalg.norm(d)),
+                                                 -1, 1))) <= tolerance_deg for d in allowed):
+                continue
+            for finger in range(3):
+                if finger == axis or size[finger] > MAX_OPENING:
+                    continue
+                for flip in (1.0, -1.0):
+                    y = np.zeros(3)
+                    y[finger] = flip
+                    z = approach
+                    x = np.cross(y, z)
+                    frame = np.eye(4)
+                    frame[:3, :3] = np.column_stack([x, y, z])
+                    centre_offset = -approach * max(0.0, size[axis] / 2 - depth) \
+                        if depth else np.zeros(3)
+                    frame[:3, 3] = centre_offset
+                    grasps.append(Grasp(body, matrix_pose(frame), tuple(approach), pregrasp))
+    return grasps
+
+
+@dataclass(frozen=True, slots=True)
+class Region:
+    """A rectangle on a horizontal surface at height ``z``: where footprints may go."""
+
+    low: tuple[float, float]
+    high: tuple[float, float]
+    z: float
+    support: str | None = None  # the body the surface belongs to (contact with it is fine)
+
+    @staticmethod
+    def top_of(world: World, body: str, part: int | None = None, inset: float = 0.0) -> Region:
+        """The top face of ``body`` (of its ``part``, default the highest one)."""
+        boxes = world.part_aabbs(body)
+        if part is None:
+            part = int(np.argmax([high[2] for _, high in boxes]))
+        low, high = boxes[part]
+        return Region((float(low[0] + inset), float(low[1] + inset)),
+                      (float(high[0] - inset), float(high[1] - inset)), float(high[2]), body)
+
+
+def _clear(world: World, body: str, margin: float, ignore: set[str],
+           support: str | None) -> bool:
+    """No body within ``margin`` of ``body``; the support may touch it, not go into it."""
+    info = world.body(body)
+    for other, other_info in world.bodies.items():
+        if other == body or other in ignore:
+            continue
+        if pb.getClosestPoints(info.id, other_info.id, -margin if other == support else margin,
+                               physicsClientId=world.client):
+            return False
+    for robot in world.robots.values():
+        if pb.getClosestPoints(info.id, robot.id, margin, physicsClientId=world.client):
+            return False
+    return True
+
+
+def sample_placements(world: World, body: str, region: Region, rng: np.random.Generator, *,
+                      yaws: Sequence[float] = (0.0, np.pi / 2), margin: float = 0.002,
+                      attempts: int = 50, ignore: Sequence[str] = ()) -> Iterator[Pose]:
+    """Stable, collision-free poses of box ``body`` resting on ``region``: yields until the
+    ``attempts`` of one call run out (then yields None once, PDDLStream's "nothing this
+    time"), and so on forever. Leaves the world as it was."""
+    info = world.body(body)
+    size = np.array(info.size)
+    skip = set(ignore)
+    while True:
+        found = None
+        with world.preserved():
+            for _ in range(attempts):
+                yaw = float(yaws[int(rng.integers(len(yaws)))]) if yaws else float(
+                    rng.uniform(-np.pi, np.pi))
+                c, s = abs(np.cos(yaw)), abs(np.sin(yaw))
+                half = np.array([c * size[0] + s * size[1], s * size[0] + c * size[1]]) / 2
+                low = np.array(region.low) + half
+                high = np.array(region.high) - half
+                if np.any(high < low):
+                    break  # the region is too small for the footprint
+                xy = rng.uniform(low, high)
+                rotation = np.array([[np.cos(yaw), -np.sin(yaw), 0],
+                                     [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+                pose = Pose((float(xy[0]), float(xy[1]), region.z + size[2] / 2 + margin),
+                            matrix_quat(rotation))
+                world.set_pose(body, pose)
+                if _clear(world, body, margin, skip, region.support):
+                    found = pose.rounded(5)
+                    break
+        yield found
+
+
+def stacking_region(world: World, below: str, inset: float = 0.0) -> Region:
+    """The top of block ``below``, to stack another block on."""
+    return Region.top_of(world, below, inset=inset)
