@@ -371,12 +371,27 @@ def cmd_constraints_check(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+SIM_DEMO = "shelf-demo"  # a PyBullet scene to render before the PyBullet domains exist
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     """The picture of a problem's scene, as the VLM sees it."""
-    from .domains.registry import get_domain
+    if args.domain == SIM_DEMO:
+        from .sim.scenes import demo_scene
 
-    bundled = get_domain(args.domain)
-    png = bundled.render_png(bundled.check_index(_index(args)))
+        try:
+            world, layout = demo_scene(_index(args))
+        except ValueError as error:
+            raise CoastZ3Error(str(error)) from None
+        try:
+            png = world.render_png(layout.camera)
+        finally:
+            world.close()
+    else:
+        from .domains.registry import get_domain
+
+        bundled = get_domain(args.domain)
+        png = bundled.render_png(bundled.check_index(_index(args)))
     try:
         with open(args.out, "wb") as handle:
             handle.write(png)
@@ -506,7 +521,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_constraints_check)
 
     p = sub.add_parser("render", help="the picture of a problem's scene (what the VLM sees)")
-    p.add_argument("--domain", default="toy")
+    p.add_argument("--domain", default="toy",
+                   help=f"a bundled domain, or {SIM_DEMO} (a PyBullet shelf scene)")
     p.add_argument("--problem", default="0")
     p.add_argument("--out", required=True, metavar="F.png")
     common(p)

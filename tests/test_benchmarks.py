@@ -33,3 +33,24 @@ def test_planner_benchmark_measures_and_summarises(tmp_path):
     out = tmp_path / "rows.jsonl"
     out.write_text(json.dumps(row) + "\n" + '{"task": "cut', encoding="utf-8")
     assert bench._load(out) == [row]
+
+
+def test_motion_benchmark_summary_and_resume(tmp_path):
+    bench = _module("motion")
+    out = tmp_path / "rows.jsonl"
+    rows = [{"kind": "checks", "median_us": 70.0},
+            {"kind": "ik", "index": 0, "solved": True, "ms": 3.0},
+            {"kind": "ik", "index": 1, "solved": False, "ms": 9.0},
+            {"kind": "rrt", "index": "0:0", "held": None, "solved": True, "ms": 50.0,
+             "recheck_ok": True},
+            {"kind": "ompl", "index": "0:0", "held": None, "solved": True, "ms": 100.0,
+             "recheck_ok": True},
+            {"kind": "rrt", "index": "0:1", "held": None, "skipped": True}]
+    out.write_text("\n".join(json.dumps(r) for r in rows) + '\n{"kind": "rr', encoding="utf-8")
+    loaded = bench._load(out)
+    assert loaded == rows  # the torn line is dropped
+    summary = bench.summarise(loaded)
+    assert summary["ik_success_rate"] == 0.5 and summary["ik_median_ms"] == 6.0
+    assert summary["rrt_success_rate"] == 1.0 and summary["rrt_over_ompl_median"] == 0.5
+    assert summary["path_recheck_pass_rate"] == 1.0
+    assert "ours / OMPL median planning time: 0.50x" in bench.table(summary)

@@ -242,3 +242,14 @@ def test_render_writes_a_png(tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["render", "--domain", "toy", "--problem", "30", "--out", str(out)]) == 2
     assert main(["render", "--domain", "nowhere", "--out", str(out)]) == 2
+
+
+def test_render_a_pybullet_scene(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "shelf.png"
+    assert main(["render", "--domain", "shelf-demo", "--problem", "7", "--out", str(out)]) == 0
+    image = Image.open(out)
+    assert image.size == (640, 480)
+    assert len(image.convert("RGB").getcolors(maxcolors=1 << 20)) > 100  # not a blank frame
+    assert main(["render", "--domain", "shelf-demo", "--problem", "31", "--out", str(out)]) == 2

@@ -343,3 +343,43 @@ def test_pick_and_place_streams_execute_in_physics():
         assert report.ok, report.reason
     finally:
         world.close()
+
+
+def test_a_path_that_fails_the_fine_recheck_is_replanned_finer():
+    def check(q):  # a wall 2 cm thick that points 5 cm apart step over
+        return not (0.51 <= q[0] <= 0.53 and -0.3 <= q[1] <= 0.3)
+
+    rng = np.random.default_rng(7)
+    result = rrt_connect(check, [0.0, 0.0], [1.0, 0.0], [-1.0, -1.0], [2.0, 2.0], rng,
+                         time_limit=5.0)
+    assert result.ok, result.reason
+    assert result.stats["resolutions"][:2] == [0.05, 0.025]
+    assert path_is_free(check, result.path, 0.001)
+
+
+def test_streams_plug_into_the_pddlstream_wrappers(shelf):
+    from coast_z3.streams.generator import from_gen_fn, from_test, get_next
+
+    world, scene = shelf
+    rng = np.random.default_rng(8)
+    x, y = scene.tiles["t01"]
+    streams = MotionStreams(world, rng, allowed_approaches=[(1.0, 0.0, 0.0)],
+                            regions={"front": Region((x - 0.05, y - 0.05), (x + 0.05, y + 0.05),
+                                                     scene.floor_z, "shelf")})
+    grasps = from_gen_fn(streams.sample_grasp)("b5")
+    batch, _ = get_next(grasps)
+    assert len(batch) == 1 and batch[0][0].body == "b5"
+    # a fluent stream: with b1 moved away (the state says so), its tile is free to place on
+    before = world.snapshot()
+    placements = from_gen_fn(streams.sample_placement)("b4", "front")
+    away = Pose((1.5, 1.5, 0.05))
+    fluent = from_gen_fn(streams.sample_placement)("b4", "front",
+                                                   fluents=[("atpose", "b1", away)])
+    blocked = [get_next(placements)[0] for _ in range(3)]
+    freed = [get_next(fluent)[0] for _ in range(3)]
+    assert all(b == [] for b in blocked)  # b1 stands on t01: nothing fits there
+    assert all(len(f) == 1 for f in freed)
+    assert world.snapshot() == before
+    test = from_test(streams.cfree_pose_pose)
+    assert get_next(test("b1", world.pose("b1"), "b2", world.pose("b2")))[0] == [()]
+    assert get_next(test("b1", world.pose("b1"), "b2", world.pose("b1")))[0] == []

@@ -11,7 +11,9 @@ their current configurations. Held objects are checked against all of those and 
 holding arm except its hand. ``margin`` is the clearance every pair must keep.
 
 The checker caches the obstacles' bounds when it is made, so it is valid while they stay
-where they are: make one per motion query (that is what the streams do).
+where they are: make one per motion query (that is what the streams do). A check leaves the
+arm (and what it holds) at the configuration checked; wrap it in ``world.preserved()`` when
+that matters.
 """
 
 from __future__ import annotations

@@ -96,7 +96,36 @@ def rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generato
                 time_limit: float = 1.0, step: float = 0.3, resolution: float = 0.05,
                 recheck_resolution: float = 0.01, shortcut_time: float = 0.05,
                 max_iterations: int = 20000) -> MotionResult:
-    """A collision-free path from ``start`` to ``goal`` (joint space, within the limits)."""
+    """A collision-free path from ``start`` to ``goal`` (joint space, within the limits).
+
+    Edges are checked at ``resolution``; the returned path has passed a re-check at
+    ``recheck_resolution``. When a path fails the re-check (a thin obstacle slipped between
+    two checked points), planning starts again at half the resolution in the time left, down
+    to the re-check resolution itself, so the answer is a valid path or none."""
+    begin = time.perf_counter()
+    attempts = []
+    current = resolution
+    while True:
+        remaining = time_limit - (time.perf_counter() - begin)
+        result = _rrt_connect(check, start, goal, lower, upper, rng, time_limit=remaining,
+                              step=step, resolution=current,
+                              recheck_resolution=recheck_resolution,
+                              shortcut_time=shortcut_time, max_iterations=max_iterations)
+        attempts.append(current)
+        if result.ok or result.reason != RECHECK_FAILED or current <= recheck_resolution:
+            stats = dict(result.stats, resolutions=attempts)
+            return MotionResult(result.path, result.reason, time.perf_counter() - begin,
+                                stats)
+        current = max(recheck_resolution, current / 2)
+
+
+RECHECK_FAILED = "the path failed the fine re-check"
+
+
+def _rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generator, *,
+                 time_limit: float, step: float, resolution: float,
+                 recheck_resolution: float, shortcut_time: float,
+                 max_iterations: int) -> MotionResult:
     begin = time.perf_counter()
     deadline = begin + time_limit
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
@@ -175,8 +204,7 @@ def _finish(check: Check, path: np.ndarray, rng: np.random.Generator, begin: flo
     path = shortcut(check, path, rng, deadline=min(deadline, time.perf_counter()
                                                    + shortcut_time), resolution=resolution)
     if not path_is_free(check, path, recheck_resolution):
-        return MotionResult(None, "the path failed the fine re-check", time.perf_counter() - begin,
-                            stats)
+        return MotionResult(None, RECHECK_FAILED, time.perf_counter() - begin, stats)
     stats = dict(stats, waypoints_before_shortcut=raw, waypoints=len(path))
     return MotionResult(path, "", time.perf_counter() - begin, stats)
 

@@ -86,3 +86,11 @@ def shelf_scene(blocks: int = 6, seed: int = 0, boxed: bool = True,
                       colour="red" if i == 0 else colours[(i - 1) % len(colours)])
         placed[name] = tile
     return world, ShelfScene(tiles, placed, floor)
+
+
+def demo_scene(index: int) -> tuple[World, ShelfScene]:
+    """Scene ``index`` (0-29) of the demo set: 3 + index // 5 blocks, seed index % 5, boxed
+    red block; what ``coast-z3 render --domain shelf-demo`` draws."""
+    if not 0 <= index < 30:
+        raise ValueError("the shelf demo set has scenes 0 to 29")
+    return shelf_scene(3 + index // 5, seed=index % 5, boxed=True)
