@@ -383,3 +383,35 @@ def test_streams_plug_into_the_pddlstream_wrappers(shelf):
     test = from_test(streams.cfree_pose_pose)
     assert get_next(test("b1", world.pose("b1"), "b2", world.pose("b2")))[0] == [()]
     assert get_next(test("b1", world.pose("b1"), "b2", world.pose("b1")))[0] == []
+
+
+def test_kitchen_fixtures_two_arms_and_supports():
+    from coast_z3.sim.fixtures import add_container, add_lid, add_plate, add_pot, add_table
+    from coast_z3.sim.fixtures import inside as inside_of
+
+    with World() as world:
+        add_table(world)
+        left = world.add_robot("left", Pose((0.0, -0.4, 0.0)))
+        world.add_robot("right", Pose((0.0, 0.4, 0.0)))
+        add_pot(world, "pot", position=(0.55, 0.0, 0.0))
+        add_lid(world, "lid", position=(0.55, 0.0, 0.111))
+        add_plate(world, "plate", position=(0.45, -0.3, 0.0))
+        add_container(world, "bin", position=(0.45, 0.35, 0.0))
+        world.add_box("food", (0.04, 0.04, 0.04), (0.45, 0.35, 0.031), colour="yellow")
+        assert world.support("lid") == "pot" and world.support("food") == "bin"
+        assert world.support("plate") == "table"
+        region = inside_of(world, "bin")
+        assert region.low == pytest.approx((0.33, 0.23)) and region.high == pytest.approx(
+            (0.57, 0.47))
+        assert "lid: brown lid (movable)" in world.describe()
+        left.close_gripper()
+        assert left.gripper() == 0.0
+        left.open_gripper()
+        assert left.gripper() == pytest.approx(0.04)
+        # the lid is a cylinder: a hand pressed onto it collides
+        check = CollisionChecker(world, left)
+        q = left.ik_free(Pose((0.55, 0.0, 0.13), (1.0, 0.0, 0.0, 0.0)), lambda q: True,
+                         np.random.default_rng(9))
+        assert q is not None and not check(q)
+        with pytest.raises(SimError, match="not a container"):
+            inside_of(world, "pot")

@@ -99,6 +99,13 @@ class Robot:
         for finger in self.fingers:
             pb.resetJointState(self.id, finger.index, width, physicsClientId=self.world.client)
 
+    def open_gripper(self) -> None:
+        self.set_gripper(FINGER_OPEN)
+
+    def close_gripper(self, width: float = 0.0) -> None:
+        """Close to ``width`` per finger (e.g. half an object's width to hold it)."""
+        self.set_gripper(width)
+
     # ------------------------------------------------------------------ kinematics
     def tool_matrix(self, q=None) -> np.ndarray:
         q = self.configuration() if q is None else np.asarray(q, dtype=float)

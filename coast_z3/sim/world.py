@@ -35,10 +35,12 @@ COLOURS: dict[str, RGBA] = {
 
 @dataclass(frozen=True, slots=True)
 class Part:
-    """A box of a body: full ``size`` (metres) at ``offset`` in the body frame."""
+    """A box of a body: full ``size`` (metres) at ``offset`` in the body frame; with
+    ``cylinder``, an upright cylinder of diameter ``size[0]`` and height ``size[2]``."""
 
     size: Vec3
     offset: Vec3 = (0.0, 0.0, 0.0)
+    cylinder: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,14 +136,22 @@ class World:
             raise SimError(f"unknown colour {colour!r}; known: {', '.join(sorted(COLOURS))}")
         if not parts:
             raise SimError(f"body {name!r} needs at least one part")
+        for part in parts:
+            if part.cylinder and abs(part.size[0] - part.size[1]) > 1e-9:
+                raise SimError(f"body {name!r}: a cylinder part has size (d, d, h), "
+                               f"got {part.size}")
+        kinds = [pb.GEOM_CYLINDER if part.cylinder else pb.GEOM_BOX for part in parts]
         halves = [[s / 2 for s in part.size] for part in parts]
+        radii = [part.size[0] / 2 for part in parts]
+        lengths = [part.size[2] for part in parts]
         offsets = [list(part.offset) for part in parts]
         collision = pb.createCollisionShapeArray(
-            [pb.GEOM_BOX] * len(parts), halfExtents=halves, collisionFramePositions=offsets,
-            physicsClientId=self.client)
+            kinds, radii=radii, halfExtents=halves, lengths=lengths,
+            collisionFramePositions=offsets, physicsClientId=self.client)
         visual = pb.createVisualShapeArray(
-            [pb.GEOM_BOX] * len(parts), halfExtents=halves, visualFramePositions=offsets,
-            rgbaColors=[list(COLOURS[colour])] * len(parts), physicsClientId=self.client)
+            kinds, radii=radii, halfExtents=halves, lengths=lengths,
+            visualFramePositions=offsets, rgbaColors=[list(COLOURS[colour])] * len(parts),
+            physicsClientId=self.client)
         body = pb.createMultiBody(0.0 if fixed else mass, collision, visual, position,
                                   orientation, physicsClientId=self.client)
         info = BodyInfo(name, body, category, fixed, tuple(parts), colour)
@@ -303,18 +313,18 @@ class World:
         return (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0))
 
     def support(self, name: str, tolerance: float = 0.01) -> str | None:
-        """The body ``name`` rests on: the one whose top surface is just below its bottom and
-        under its centre (None when it rests on nothing)."""
+        """The body ``name`` rests on: the one with a top surface just below its bottom and
+        under its footprint, the closest such (None when it rests on nothing)."""
         low, high = self.bounds(name)
-        centre = (low + high) / 2
         best: tuple[float, str] | None = None
         for other in self.bodies:
             if other == name:
                 continue
             for part_low, part_high in self.part_aabbs(other):
                 top = part_high[2]
-                inside = (part_low[0] - 1e-6 <= centre[0] <= part_high[0] + 1e-6
-                          and part_low[1] - 1e-6 <= centre[1] <= part_high[1] + 1e-6)
+                # under the footprint: a lid rests on a pot's rim, not on its centre
+                inside = (part_low[0] < high[0] - 1e-6 and low[0] + 1e-6 < part_high[0]
+                          and part_low[1] < high[1] - 1e-6 and low[1] + 1e-6 < part_high[1])
                 gap = low[2] - top
                 if inside and -tolerance <= gap <= tolerance + 0.005 and (
                         best is None or abs(gap) < best[0]):

@@ -1,0 +1,81 @@
+"""Furniture and kitchenware for the paper's scenes, built from box and cylinder parts.
+
+Each builder adds one named body to a :class:`World` and returns its :class:`BodyInfo`. A
+container is a floor and four walls (its inside is a placement region: :func:`inside`); a pot
+is a round floor and a ring of wall segments, so that a lid can cover it and a ladle-sized
+object fits in it; a plate is a thin disc; a lid is a movable disc with a knob on top.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SimError
+from .samplers import Region
+from .world import BodyInfo, Part, World
+
+
+def add_table(world: World, name: str = "table", size=(1.6, 1.6, 0.04), top_z: float = 0.0,
+              centre=(0.3, 0.0), colour: str = "grey") -> BodyInfo:
+    return world.add_box(name, size, (centre[0], centre[1], top_z - size[2] / 2), fixed=True,
+                         category="table", colour=colour)
+
+
+def add_container(world: World, name: str, inner=(0.24, 0.24, 0.10), position=(0.5, 0.0, 0.0),
+                  wall: float = 0.01, colour: str = "grey") -> BodyInfo:
+    """An open box: ``inner`` free space (x, y, wall height) above a floor ``wall`` thick;
+    ``position`` is the centre of the floor's underside."""
+    ix, iy, h = inner
+    parts = [Part((ix + 2 * wall, iy + 2 * wall, wall), (0.0, 0.0, wall / 2)),
+             Part((wall, iy, h), (ix / 2 + wall / 2, 0.0, wall + h / 2)),
+             Part((wall, iy, h), (-ix / 2 - wall / 2, 0.0, wall + h / 2)),
+             Part((ix + 2 * wall, wall, h), (0.0, iy / 2 + wall / 2, wall + h / 2)),
+             Part((ix + 2 * wall, wall, h), (0.0, -iy / 2 - wall / 2, wall + h / 2))]
+    return world.add_compound(name, parts, position, category="container", colour=colour)
+
+
+def inside(world: World, container: str, inset: float = 0.0) -> Region:
+    """The floor of a container (from :func:`add_container`) between its walls, as a
+    placement region; ``inset`` keeps that far from the walls."""
+    if world.body(container).category != "container" or len(world.body(container).parts) != 5:
+        raise SimError(f"{container!r} is not a container made by add_container")
+    floor, east, west, north, south = world.part_aabbs(container)
+    return Region((float(west[1][0] + inset), float(south[1][1] + inset)),
+                  (float(east[0][0] - inset), float(north[0][1] - inset)),
+                  float(floor[1][2]), container)
+
+
+def add_pot(world: World, name: str, diameter: float = 0.2, height: float = 0.1,
+            position=(0.5, 0.0, 0.0), wall: float = 0.01, segments: int = 12,
+            colour: str = "grey") -> BodyInfo:
+    """A round pot: a disc floor and ``segments`` wall boxes on a ring (fixed)."""
+    radius = diameter / 2
+    parts = [Part((diameter, diameter, wall), (0.0, 0.0, wall / 2), cylinder=True)]
+    chord = 2 * radius * np.tan(np.pi / segments) + wall
+    for k in range(segments):
+        angle = 2 * np.pi * k / segments
+        # wall boxes are axis-aligned in their part frame: approximate the ring by boxes
+        # whose long side follows the ring where it is closest to an axis
+        along_x = abs(np.cos(angle)) < abs(np.sin(angle))
+        size = (chord, wall, height) if along_x else (wall, chord, height)
+        centre = ((radius + wall / 2) * np.cos(angle), (radius + wall / 2) * np.sin(angle),
+                  wall + height / 2)
+        parts.append(Part(tuple(float(v) for v in size), tuple(float(v) for v in centre)))
+    return world.add_compound(name, parts, position, category="pot", colour=colour)
+
+
+def add_plate(world: World, name: str, diameter: float = 0.18, position=(0.5, 0.0, 0.0),
+              thickness: float = 0.012, colour: str = "white") -> BodyInfo:
+    return world.add_compound(name, [Part((diameter, diameter, thickness),
+                                          (0.0, 0.0, thickness / 2), cylinder=True)],
+                              position, category="plate", colour=colour)
+
+
+def add_lid(world: World, name: str, diameter: float = 0.22, position=(0.5, 0.0, 0.1),
+            thickness: float = 0.01, knob=(0.04, 0.04, 0.04), colour: str = "brown",
+            mass: float = 0.3) -> BodyInfo:
+    """A movable lid: a disc and a box knob on top to grasp it by."""
+    parts = [Part((diameter, diameter, thickness), (0.0, 0.0, thickness / 2), cylinder=True),
+             Part(tuple(knob), (0.0, 0.0, thickness + knob[2] / 2))]
+    return world.add_compound(name, parts, position, category="lid", colour=colour,
+                              fixed=False, mass=mass)
