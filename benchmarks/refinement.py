@@ -3,7 +3,8 @@
     python benchmarks/refinement.py [--quick] [--planner z3|pysat] [--seeds N] [--out FILE.jsonl]
 
 For each size, seed and method (``incremental``; ``viz-coast`` with the toy's reference
-constraints file, standing in for a VLM-written one) it records success, refinement failures,
+constraints file, standing in for a VLM-written one; COAST with the Z3 planner and with Fast
+Downward, the paper's ``coast+z3`` and ``coast+fd``) it records success, refinement failures,
 task-planning time, sampling time and total time. Rows are appended to the JSONL file as they
 finish and a rerun with the same ``--out`` skips them (resume). The table gives medians per
 size; the comparison that matters is within a row: refinement failures and planning time of
@@ -20,7 +21,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-METHODS = ("incremental", "viz-coast")
+METHODS = ("incremental", "viz-coast", "coast+z3", "coast+fd")
+#: methods that fix their own planner (the paper's baseline names)
+FIXED_PLANNER = {"coast+z3": "z3", "coast+fd": "fd"}
 
 
 def run_one(n: int, seed: int, method: str, planner: str, max_time: float,
@@ -94,9 +97,10 @@ def main(argv: list[str] | None = None) -> int:
             for n in sizes:
                 for seed in seeds:
                     for method in METHODS:
-                        if (n, seed, method, args.planner) in done:
+                        planner = FIXED_PLANNER.get(method, args.planner)
+                        if (n, seed, method, planner) in done:
                             continue
-                        row = run_one(n, seed, method, args.planner, args.max_time,
+                        row = run_one(n, seed, method, planner, args.max_time,
                                       str(rules))
                         rows.append(row)
                         sink.write(json.dumps(row) + "\n")
@@ -104,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
                         print(f"{n} blocks seed {seed} {method:>11}: {row['status']}, "
                               f"{row['refinement_failures']} failures, "
                               f"{row['total_time_s']:.2f} s", file=sys.stderr)
-    print(table([r for r in rows if r["planner"] == args.planner]))
+    print(table([r for r in rows
+                 if r["planner"] == FIXED_PLANNER.get(r["method"], args.planner)]))
     print(f"\nrows: {out}", file=sys.stderr)
     return 0
 

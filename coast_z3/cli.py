@@ -177,8 +177,13 @@ def _readable(value: Any) -> Any:
     return tolist() if callable(tolist) else str(value)
 
 
-METHODS = ("incremental", "viz-coast", "no-feedback", "vlm-only")
+METHODS = ("incremental", "viz-coast", "coast", "coast+fd", "coast+z3", "no-feedback",
+           "vlm-only")
 METHOD_HELP = {
+    "coast": "COAST: prefix blocks as PDDL rewrites, adaptive sampling, a queue of constraint "
+             "sets (with --planner)",
+    "coast+fd": "the paper's COAST+FD baseline: coast with Fast Downward",
+    "coast+z3": "the paper's COAST+Z3 baseline: coast with the Z3 planner",
     "incremental": "one state-action block per refinement failure, growing horizon (IDTMP)",
     "viz-coast": "VLM-written constraints before search, feedback from planning "
                  "(with --provider; without one, temporary blocks only)",

@@ -60,4 +60,58 @@ def test_failure_at_the_first_step_goes_into_the_initial_state():
     new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 0)])
     rewritten = ground(new_domain, new_problem)
     assert not _applicable_sequence(rewritten, plan)
-    assert any(str(a).startswith("(coast-fail-") for a in new_problem.init)
+    assert any(str(a).startswith("(coast-log-") for a in new_problem.init)
+
+
+def test_the_block_holds_only_right_after_the_prefix_at_the_start():
+    """The prefix is the plan's beginning: the same actions later in a plan are not blocked
+    (an earlier version set the flag wherever the prefix's last action occurred)."""
+    domain, problem = _setup()
+    task = ground(domain, problem)
+    s0 = task.initial_state()
+    first = next(a for a in task.actions if task.applicable(a, s0))
+    s1 = task.apply(first, s0)
+    second = next(a for a in task.actions if task.applicable(a, s1))
+    plan = ((first.name, first.args), (second.name, second.args))
+    rewritten = ground(*coast_rewrite(domain, problem, [(plan, 1)]))
+    assert not _applicable_sequence(rewritten, plan)
+    # undo the first action and do it again: now it is step 2, and the continuation is fine
+    undo = next(a for a in task.actions if task.applicable(a, s1)
+                and task.apply(a, s1) == s0)
+    later = ((first.name, first.args), (undo.name, undo.args), (first.name, first.args),
+             (second.name, second.args))
+    assert _applicable_sequence(task, later)
+    assert _applicable_sequence(rewritten, later)
+
+
+def test_optimistic_arguments_are_wildcards():
+    from coast_z3.domains import toy
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.benchmark_problem(0))
+    problem, _ = optimistic_problem(loaded, copies={("sample-pose", ("red", "goal")): 3})
+    task = ground(loaded.domain, problem)
+    poses = sorted({a.args[1] for a in task.actions
+                    if a.name == "place" and a.args[0] == "red" and a.args[2] == "goal"})
+    assert len(poses) >= 2 and all(p.startswith("#") for p in poses)
+    pick = next(a for a in task.actions if a.name == "pick" and a.args[0] == "red")
+    plan = (("pick", pick.args), ("place", ("red", poses[0], "goal")))
+    rewritten = ground(*coast_rewrite(loaded.domain, problem, [(plan, 1)]))
+    for pose in poses:  # every sample of the failed placement is blocked after the prefix
+        assert not _applicable_sequence(rewritten, (("pick", pick.args),
+                                                    ("place", ("red", pose, "goal"))))
+
+
+def test_coast_solves_the_toy_with_both_planners_and_learns_blocks():
+    import coast_z3
+    from coast_z3.domains import toy
+
+    for method in ("coast+z3", "coast+fd"):
+        solution = coast_z3.solve(toy.benchmark_problem(2), method=method, max_time=60)
+        stats = solution.stats
+        assert solution.plan is not None, stats["reason"]
+        assert stats["refinement_failures"] >= 1 and stats["constraints_learned"] >= 1
+        assert stats["queue_pops"] == stats["refinement_failures"] + 1
+        assert [a.name for a in solution.plan] == ["pick", "place", "pick", "place"]
+        assert solution.plan[0].args[0] == "b1"  # the blocker moves first
+        assert stats["planner"] == method.split("+")[1]

@@ -91,12 +91,23 @@ def test_solve_unpacks_like_pddlstream_and_reports_stats():
     assert failed.stats["status"] in ("failure-limit", "unsolvable")
 
 
+def _one_constraint(p):
+    from coast_z3.constraints.builder import ConstraintBuilder
+    from coast_z3.streams.problem import load
+
+    c = ConstraintBuilder(load(p).domain)
+    c.never(c.fact("holding", "?b"))
+    return c.build()
+
+
 def test_solve_options_are_checked():
     import coast_z3
 
     p = problem([(5.0, 7.0)], [(5.0, 7.0)])
-    with pytest.raises(ValueError, match="method 'coast' is not available yet"):
-        coast_z3.solve(p, method="coast")
+    with pytest.raises(ValueError, match="unknown method 'ida'.*coast\\+fd"):
+        coast_z3.solve(p, method="ida")
+    with pytest.raises(ValueError, match="takes no constraints file"):
+        coast_z3.solve(p, method="coast", constraints=_one_constraint(p))
     with pytest.raises(TypeError, match="unexpected keyword.*colour"):
         coast_z3.solve(p, colour="red")
     solution = coast_z3.solve(p, planner="ff-astar", max_time=30)  # PDDLStream's FD names
@@ -273,3 +284,33 @@ def test_viz_coast_without_a_hook_falls_back_to_permanent_blocks():
                               feedback_size=1, max_time=30)
     assert solution.plan is not None and solution.stats["method"] == "viz-coast"
     assert solution.stats["revisions"] == 1
+
+
+def test_stream_plan_priority_respects_dependencies_and_puts_fluent_streams_last():
+    from coast_z3.domains import toy
+    from coast_z3.pddl.ground import ground
+    from coast_z3.planners import create_planner
+    from coast_z3.refine.loop import _states
+    from coast_z3.streams.optimistic import stream_plan
+    from coast_z3.streams.problem import optimistic_problem
+
+    loaded = load(toy.benchmark_problem(5))
+    problem, facts = optimistic_problem(loaded)
+    task = ground(loaded.domain, problem)
+    planned = create_planner("pysat").solve(task, None)
+    plan = [(a.name, a.args) for a in planned.plan]
+    states = _states(task, planned.plan)
+    plain = stream_plan(loaded.domain, plan, facts, states)
+    tests_first = stream_plan(loaded.domain, plan, facts, states,
+                              priority=lambda r: 0 if r.stream.name == "test-cfree" else 1)
+    assert sorted(r.key for r in plain) == sorted(r.key for r in tests_first)
+    assert tests_first[0].stream.name != "test-cfree" or not any(
+        x.startswith("#") for x in tests_first[0].inputs)
+    for ordered in (plain, tests_first):  # producers always come before their consumers
+        seen: set[str] = set()
+        for result in ordered:
+            assert all(not x.startswith("#") or x in seen for x in result.inputs)
+            seen.update(result.outputs)
+    position = {r.key: i for i, r in enumerate(tests_first)}
+    first_test = min(position[r.key] for r in tests_first if r.stream.name == "test-cfree")
+    assert first_test <= min(position[r.key] for r in plain if r.stream.name == "test-cfree")

@@ -69,7 +69,8 @@ class FastDownwardPlanner:
     """``fd`` (COAST's configuration) and ``fd-lama`` (``lama-first``)."""
 
     def __init__(self, config: str = "coast", bound: int | None = None,
-                 memory_limit_mb: int | None = None) -> None:
+                 memory_limit_mb: int | None = None,
+                 invariant_time_limit: float | None = None) -> None:
         if config not in CONFIGS:
             raise ValueError(f"unknown Fast Downward configuration {config!r}; use one of "
                              f"{', '.join(CONFIGS)}")
@@ -79,6 +80,11 @@ class FastDownwardPlanner:
         self.config = config
         self.bound = bound
         self.memory_limit_mb = memory_limit_mb
+        if invariant_time_limit is not None and invariant_time_limit <= 0:
+            raise ValueError("invariant_time_limit must be positive")
+        # the translator's invariant synthesis (default cap 300 s) explodes on COAST's
+        # rewritten domains (many 0-ary flags under conditional effects): COAST caps it
+        self.invariant_time_limit = invariant_time_limit
         self.driver = driver_path()
 
     def _command(self, time_limit: float | None) -> list[str]:
@@ -88,12 +94,16 @@ class FastDownwardPlanner:
         command = [sys.executable, str(self.driver), "--plan-file", "plan"]
         if self.memory_limit_mb is not None:
             command += ["--overall-memory-limit", f"{self.memory_limit_mb}M"]
+        command += ["domain.pddl", "problem.pddl"]
+        if self.invariant_time_limit is not None:
+            command += ["--translate-options", "--invariant-generation-max-time",
+                        str(max(1, round(self.invariant_time_limit))), "--search-options"]
         if self.config == "lama-first":
-            command += ["domain.pddl", "problem.pddl", "--search", LAMA_FIRST_SEARCH]
+            command += ["--search", LAMA_FIRST_SEARCH]
         else:
             bound = "" if self.bound is None else f",bound={self.bound}"
-            command += ["domain.pddl", "problem.pddl", "--evaluator", COAST_EVALUATOR,
-                        "--search", COAST_SEARCH.format(bound=bound)]
+            command += ["--evaluator", COAST_EVALUATOR, "--search",
+                        COAST_SEARCH.format(bound=bound)]
         return command
 
     def solve(self, task: GroundTask, constraints: Any = None, *,
@@ -201,10 +211,11 @@ def _output_stats(output: str) -> dict[str, float]:
     return stats
 
 
-def fd_planner(bound: int | None = None, memory_limit_mb: int | None = None
-               ) -> FastDownwardPlanner:
-    return FastDownwardPlanner("coast", bound, memory_limit_mb)
+def fd_planner(bound: int | None = None, memory_limit_mb: int | None = None,
+               invariant_time_limit: float | None = None) -> FastDownwardPlanner:
+    return FastDownwardPlanner("coast", bound, memory_limit_mb, invariant_time_limit)
 
 
-def fd_lama_planner(memory_limit_mb: int | None = None) -> FastDownwardPlanner:
-    return FastDownwardPlanner("lama-first", None, memory_limit_mb)
+def fd_lama_planner(memory_limit_mb: int | None = None,
+                    invariant_time_limit: float | None = None) -> FastDownwardPlanner:
+    return FastDownwardPlanner("lama-first", None, memory_limit_mb, invariant_time_limit)

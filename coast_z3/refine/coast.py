@@ -1,33 +1,48 @@
-"""COAST's prefix-specific blocks, as a rewrite of the PDDL model (as COAST does for FD).
+"""COAST: prefix-specific blocks as a rewrite of the PDDL model, and COAST's refinement loop.
 
-Every action ``a`` gets a *log* effect ``(log-a args)`` and a precondition ``(not (fail-a
-args))``. A refinement failure at step ``k`` of plan ``a_0 .. a_n`` blocks exactly the failed
-continuation of the failed prefix: the action schema of ``a_{k-1}`` gets the conditional effect
-``(when (and (= params args_{k-1}) (log-a_0 args_0) ... (log-a_{k-2} args_{k-2}))
-(fail-a_k args_k))``, so ``a_k`` becomes impossible after that prefix; a failure at step 0 puts
-``(fail-a_0 args_0)`` into the initial state. The rewrite is built on our parsed model (COAST
-edits PDDL text), and the same domain serves Fast Downward (``coast+fd``) and the SAT planners
-(``coast+z3``: COAST's overhead on the Z3 planner, re-grounding after every failure).
+**The rewrite.** A refinement failure at step ``k`` of plan ``a_0 .. a_n`` blocks the failed
+continuation of the failed prefix, and nothing else. Block ``j`` gets 0-ary *prefix* flags
+``coast-log-j-0 .. coast-log-j-k``: ``coast-log-j-i`` holds while the plan so far is exactly
+``a_0 .. a_{i-1}`` (the first is in the initial state; action ``a_i``, its arguments matched
+by equality, moves the flag from ``i`` to ``i + 1``; every action clears the flags it does not
+advance). ``a_k`` gets the precondition ``(not (and (coast-log-j-k) (= params args_k)))``: it
+is impossible right after the failed prefix and nowhere else. Arguments that are optimistic
+objects (stream outputs, ``#p1``) are not matched: as in COAST, where stream outputs are not
+part of the symbolic plan, the block means "this action sequence, whatever the samples", and
+COAST's re-enqueued older constraint sets (below) keep the method probabilistically complete.
+COAST itself numbers steps with timestep objects and logs each action at its step; the
+prefix flags are the same automaton with one flag per prefix length, and no step objects.
+The rewrite is plain PDDL on our parsed model (COAST edits PDDL text), so the same domain
+serves Fast Downward (``coast+fd``) and the SAT planners (``coast+z3``: COAST's overhead on
+the Z3 planner, a new task per constraint set).
 
-Status: the rewrite is complete and tested; the method is not offered by ``solve`` yet. Its
-blocks name the symbolic samples (optimistic objects) of the failed plan, so after each failure
-the loop gives the instances involved a fresh optimistic copy (``copies`` in
-``streams.optimistic.instantiate``) and grounds the rewritten task again. On the toy world this
-loops: the shortest plan keeps placing the red block at a *fresh* goal pose instead of moving
-the blocker (45 failures in 60 s). COAST bounds this with its complexity limit and its queue
-of (plan, constraints) pairs revisited by priority; both are still to do.
+**The loop** (COAST's "improved" algorithm, Vu et al.): a priority queue of constraint sets,
+least-visited first, then the one with more blocks, then the newest. Each iteration takes one,
+plans under it, computes the stream plan and samples it adaptively: sampling goes on, with
+fresh samples of the instances that fed a failed test, until the budget ``search_sample_ratio
+x`` (cumulative planning time) minus the cumulative sampling time is spent, each instance at
+least once. Success returns the plan. Otherwise the set goes back into the queue unchanged
+(more samples later) together with the set plus the new block.
 """
 
 from __future__ import annotations
 
+import heapq
+import itertools
+import time
 from dataclasses import replace
+from typing import Any
 
 from ..constraints.to_pddl import move_to_constants
+from ..errors import ConstraintError
+from ..pddl.ground import ground
 from ..pddl.model import (
     Add,
     And,
     AndEffect,
     Atom,
+    Condition,
+    Delete,
     Domain,
     Equal,
     Not,
@@ -35,61 +50,159 @@ from ..pddl.model import (
     Problem,
     When,
 )
+from ..planners import create_planner
+from ..streams.problem import LoadedProblem, optimistic_problem
+from .loop import RefinementFailure, RefinementResult, _Samplers, refine_plan
 
-LOG, FAIL = "coast-log-", "coast-fail-"
-
-
-class CoastMethod:
-    name = "coast"
-
-    def __init__(self) -> None:
-        self.blocks: list[tuple[tuple[tuple[str, tuple[str, ...]], ...], int]] = []
-
-    def learn(self, failure, block, constraints):
-        del block  # COAST blocks the plan prefix, not the state-action pair
-        self.blocks.append((tuple(failure.plan), failure.step))
-        return constraints
-
-    def rewrite(self, domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
-        return coast_rewrite(domain, problem, self.blocks)
+LOG = "coast-log-"
+Step = tuple[str, tuple[str, ...]]
+Block = tuple[tuple[Step, ...], int]
 
 
-def coast_rewrite(domain: Domain, problem: Problem,
-                  blocks: list[tuple[tuple[tuple[str, tuple[str, ...]], ...], int]]
-                  ) -> tuple[Domain, Problem]:
+def _is_optimistic(name: str) -> bool:
+    return name.startswith("#")
+
+
+def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
+                  wildcard=_is_optimistic) -> tuple[Domain, Problem]:
+    """``domain`` and ``problem`` with COAST's prefix blocks (see the module docstring)."""
     predicates = list(domain.predicates)
-    extra_effects: dict[str, list] = {a.name: [] for a in domain.actions}
+    extra_pre: dict[str, list[Condition]] = {a.name: [] for a in domain.actions}
+    # per action schema: (condition, flag) pairs that advance a block's prefix
+    advance: dict[str, list[tuple[Condition, Atom]]] = {a.name: [] for a in domain.actions}
+    flags: list[Atom] = []
     init = list(problem.init)
     named: set[str] = set()
-    for action in domain.actions:
-        predicates.append(Predicate(LOG + action.name, action.parameters))
-        predicates.append(Predicate(FAIL + action.name, action.parameters))
-    for plan, k in blocks:
-        name, args = plan[k]
-        failed = Atom(FAIL + name, tuple(args))
-        if k == 0:
-            init.append(failed)
-            continue
-        previous_name, previous_args = plan[k - 1]
-        previous = domain.action(previous_name)
-        condition = [Equal(p.name, a) for p, a in zip(previous.parameters, previous_args)]
-        condition += [Atom(LOG + n, tuple(a)) for n, a in plan[:k - 1]]
-        extra_effects[previous_name].append(When(And(tuple(condition)), Add(failed)))
-        named.update(args)
-        named.update(previous_args)
-        for _, a in plan[:k - 1]:
-            named.update(a)
+
+    def matches(step: Step) -> list[Condition]:
+        name, args = step
+        action = domain.action(name)
+        if action is None:
+            raise ValueError(f"a COAST block names an unknown action {name!r}")
+        named.update(a for a in args if not wildcard(a))
+        return [Equal(p.name, a) for p, a in zip(action.parameters, args) if not wildcard(a)]
+
+    for j, (plan, k) in enumerate(blocks):
+        # prefix flags: coast-log-j-i holds while the plan so far is exactly a_0 .. a_{i-1}
+        prefix = [Atom(f"{LOG}{j}-{i}", ()) for i in range(k + 1)]
+        predicates += [Predicate(flag.predicate, ()) for flag in prefix]
+        flags += prefix
+        init.append(prefix[0])
+        for i in range(k):
+            condition = And((prefix[i], *matches(plan[i])))
+            advance[plan[i][0]].append((condition, prefix[i + 1]))
+        extra_pre[plan[k][0]].append(Not(And((prefix[k], *matches(plan[k])))))
     actions = []
     for action in domain.actions:
-        params = tuple(p.name for p in action.parameters)
-        actions.append(replace(
-            action,
-            precondition=And((action.precondition, Not(Atom(FAIL + action.name, params)))),
-            effect=AndEffect((action.effect, Add(Atom(LOG + action.name, params)),
-                              *extra_effects[action.name]))))
+        effects = [action.effect]
+        advanced = {flag: condition for condition, flag in advance[action.name]}
+        # every action clears every prefix flag and sets the ones it advances: an add wins
+        # over a delete of the same atom (PDDL; our grounder, the SAT encodings and Fast
+        # Downward all agree). Writing the delete as (when (not cond) ...) instead made Fast
+        # Downward's translator split the negated conjunctions: 7 s per call on the toy.
+        effects += [Delete(flag) for flag in flags]
+        effects += [When(condition, Add(flag)) for flag, condition in advanced.items()]
+        precondition = action.precondition
+        if extra_pre[action.name]:
+            precondition = And((precondition, *extra_pre[action.name]))
+        actions.append(replace(action, precondition=precondition,
+                               effect=AndEffect(tuple(effects))))
     requirements = tuple(dict.fromkeys(domain.requirements + (
         ":negative-preconditions", ":conditional-effects", ":equality")))
     new_domain = replace(domain, requirements=requirements, predicates=tuple(predicates),
                          actions=tuple(actions))
-    new_problem = replace(problem, init=tuple(init))
-    return move_to_constants(new_domain, new_problem, named)
+    return move_to_constants(new_domain, replace(problem, init=tuple(init)), named)
+
+
+class CoastMethod:
+    """The ``coast`` method's bookkeeping: the block a refinement failure teaches."""
+
+    name = "coast"
+
+    @staticmethod
+    def block(failure: RefinementFailure) -> Block:
+        return (tuple(failure.plan), failure.step)
+
+
+def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float = 60.0,
+                 max_failures: int = 100, attempts: int = 10, max_level: int = 3,
+                 search_sample_ratio: float = 1.0, **planner_options: Any
+                 ) -> RefinementResult:
+    """Plan and refine ``loaded`` with COAST's loop (see the module docstring)."""
+    start = time.perf_counter()
+    deadline = time.monotonic() + max_time
+    problem, facts = optimistic_problem(loaded, max_level)
+    samplers = _Samplers(loaded, attempts, deadline=deadline)
+    failures: list[RefinementFailure] = []
+    tasks: dict[tuple[Block, ...], Any] = {}
+    visits: dict[tuple[Block, ...], int] = {}
+    stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0, "method": "coast",
+                             "constraints_learned": 0, "optimistic_results": len(facts.results),
+                             "queue_pops": 0, "unsolvable_sets": 0, "grounding_time_s": 0.0}
+    if planner in ("fd", "fd-lama"):
+        # Fast Downward's invariant synthesis runs for minutes on the rewritten domains
+        # (0-ary prefix flags under conditional effects; 7 s -> timeouts on the toy)
+        planner_options.setdefault("invariant_time_limit", 1.0)
+    task_planner = create_planner(planner, **planner_options)
+    order = itertools.count()
+    queue: list[tuple[int, int, int, tuple[Block, ...]]] = [(0, 0, next(order), ())]
+    sampling_spent = 0.0
+    choice: dict[tuple, int] = {}  # persists: a plan sampled again continues with new samples
+
+    def finish(plan, status, reason):
+        stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
+                     stream_errors=samplers.errors, stream_calls=samplers.calls,
+                     streams=samplers.report(),
+                     samples_discarded=samplers.discarded,
+                     total_time_s=time.perf_counter() - start, queue_left=len(queue))
+        return RefinementResult(plan, status, reason, failures, stats)
+
+    def push(blocks: tuple[Block, ...]) -> None:
+        # least-visited first, then more blocks, then the newest (COAST's priority)
+        heapq.heappush(queue, (visits.get(blocks, 0), -len(blocks), -next(order), blocks))
+
+    try:
+        while queue:
+            if time.monotonic() > deadline:
+                return finish(None, "timeout", f"time limit of {max_time} s reached")
+            _, _, _, blocks = heapq.heappop(queue)
+            visits[blocks] = visits.get(blocks, 0) + 1
+            stats["queue_pops"] += 1
+            task = tasks.get(blocks)
+            if task is None:
+                t0 = time.perf_counter()
+                task = ground(*coast_rewrite(loaded.domain, problem, list(blocks)))
+                stats["grounding_time_s"] += time.perf_counter() - t0
+                tasks[blocks] = task
+            t0 = time.perf_counter()
+            planned = task_planner.solve(task, None, deadline=deadline)
+            stats["planning_time_s"] += time.perf_counter() - t0
+            stats["planner_calls"] += 1
+            if not planned.status.solved:
+                if planned.status.json_status == "timeout":
+                    return finish(None, "timeout", f"planner: {planned.reason}")
+                stats["unsolvable_sets"] += 1
+                continue  # this set is exhausted; the older ones stay in the queue
+            budget = search_sample_ratio * stats["planning_time_s"] - sampling_spent
+            t0 = time.perf_counter()
+            attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
+                                  budget_s=max(0.0, budget), choice=choice)
+            sampling_spent += time.perf_counter() - t0
+            if attempt.failure is None:
+                stats["preimage"] = attempt.preimage
+                return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
+                              f"after {len(failures)} refinement failure(s)")
+            failures.append(attempt.failure)
+            if len(failures) >= max_failures:
+                return finish(None, "failure-limit", f"{len(failures)} refinement failures")
+            stats["constraints_learned"] += 1
+            push(blocks)  # the same set again later: other samples may work
+            new = CoastMethod.block(attempt.failure)
+            if new not in blocks:
+                push(blocks + (new,))
+        return finish(None, "unsolvable", "every constraint set in COAST's queue is "
+                                          "unsolvable")
+    except ConstraintError:
+        raise
+    except KeyboardInterrupt:
+        return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

@@ -11,6 +11,7 @@ when=that state)``), and the planner is asked again. Success returns the plan ov
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -70,6 +71,27 @@ class _Samplers:
         self.calls = 0
         self.discarded = 0
         self.time_s = 0.0
+        # per stream: [draws, draws that produced output, seconds]
+        self.per_stream: dict[str, list] = {}
+
+    def record(self, stream: str, produced: bool, seconds: float) -> None:
+        entry = self.per_stream.setdefault(stream, [0, 0, 0.0])
+        entry[0] += 1
+        entry[1] += int(produced)
+        entry[2] += seconds
+
+    def expected_cost(self, result: StreamResult) -> tuple[bool, float]:
+        """COAST's stream order: streams that have failed before first, cheapest expected
+        cost (success rate x mean time) first among them; untried streams count as sure."""
+        draws, successes, seconds = self.per_stream.get(result.stream.name, (0, 0, 0.0))
+        if not draws:
+            return (True, 0.0)
+        rate = successes / draws
+        return (rate >= 1.0, rate * seconds / draws)
+
+    def report(self) -> dict[str, dict[str, float]]:
+        return {name: {"attempts": d, "successes": k, "time_s": round(t, 6)}
+                for name, (d, k, t) in sorted(self.per_stream.items())}
 
     @staticmethod
     def key(stream: str, inputs: tuple[str, ...], fluents: frozenset[Atom] | None) -> tuple:
@@ -104,7 +126,9 @@ class _Samplers:
                 if self.deadline is not None and time.monotonic() > self.deadline:
                     return None  # a generator that never yields is bounded by the budget
                 self.calls += 1
+                drawn = time.perf_counter()
                 batch, done = get_next(generator)
+                self.record(stream, bool(batch), time.perf_counter() - drawn)
                 if batch is None:
                     batch = []
                 if not isinstance(batch, (list, tuple)):
@@ -132,17 +156,23 @@ class _Samplers:
 
 
 def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
-          samplers: _Samplers, resamples: int) -> tuple[dict[str, str], StreamResult | None]:
+          samplers: _Samplers, resamples: int, budget_s: float | None = None,
+          choice: dict[tuple, int] | None = None
+          ) -> tuple[dict[str, str], StreamResult | None]:
     """Bind the stream plan's optimistic outputs to real values, in order. When a result
     fails and one of its inputs was sampled in this pass, the pass is retried with that
-    instance's next output (drawn if needed), up to ``resamples`` times: a colliding pose is
-    a bad sample here, not yet a reason to block the action. Returns the bindings and the
-    result that failed (None: success)."""
-    choice: dict[tuple, int] = {}
+    instance's next output (drawn if needed): a colliding pose is a bad sample here, not yet
+    a reason to block the action. Retries stop after ``resamples`` passes or, with
+    ``budget_s`` (COAST's adaptive sampling), when that many seconds are spent (one pass at
+    least). ``choice`` (which output of each instance to use next) may persist across calls,
+    so a plan refined again continues with new samples. Returns the bindings and the result
+    that failed (None: success)."""
+    choice = {} if choice is None else choice
     failed: StreamResult | None = None
     bindings: dict[str, str] = {}
     cause: tuple[dict[str, str], StreamResult] | None = None  # the first failure: reported
-    for _ in range(max(1, resamples)):
+    began = time.perf_counter()
+    for passes in itertools.count(1):
         bindings = {}
         used: dict[str, tuple] = {}  # optimistic output -> the sampler key that bound it
         failed = None
@@ -172,6 +202,12 @@ def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
             break
         choice[producers[-1]] = choice.get(producers[-1], 0) + 1  # its next sample
         samplers.discarded += 1
+        if budget_s is None and passes >= max(1, resamples):
+            break
+        if budget_s is not None and time.perf_counter() - began > budget_s:
+            break
+        if samplers.deadline is not None and time.monotonic() > samplers.deadline:
+            break
     return cause if cause is not None else (bindings, failed)
 
 
@@ -232,14 +268,17 @@ class PlanRefinement:
 
 
 def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers,
-                attempts: int) -> PlanRefinement:
+                attempts: int, *, budget_s: float | None = None,
+                choice: dict[tuple, int] | None = None) -> PlanRefinement:
     """Refine the ground optimistic plan ``actions``: its stream plan, sampled in order;
     on success the plan over real values (re-validated on real facts), otherwise the
-    refinement failure (the stream, the step that first relies on it, the state there)."""
+    refinement failure (the stream, the step that first relies on it, the state there).
+    ``budget_s`` and ``choice``: see :func:`_bind`."""
     plan = [(a.name, a.args) for a in actions]
     states = _states(task, actions)
-    ordered = stream_plan(loaded.domain, plan, facts, states)
-    bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts)
+    ordered = stream_plan(loaded.domain, plan, facts, states, priority=samplers.expected_cost)
+    bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts, budget_s,
+                             choice)
     if failed is None:
         _check_refined(loaded, plan, ordered, bindings)
 
@@ -294,7 +333,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
 
     def finish(plan, status, reason):
         stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
-                     stream_errors=samplers.errors,
+                     stream_errors=samplers.errors, streams=samplers.report(),
                      stream_calls=samplers.calls, samples_discarded=samplers.discarded,
                      total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))

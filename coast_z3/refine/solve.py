@@ -17,11 +17,13 @@ from ..errors import UnknownBackend
 from ..planners import backend_info
 from ..streams.language import INF, Certificate, PDDLProblem, Solution
 from ..streams.problem import load, named_problem
+from .coast import refine_coast
 from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
 
-# "coast" (coast_z3.refine.coast) is not offered yet: see the status in its docstring
-METHODS = ("incremental", "viz-coast")
+METHODS = ("incremental", "viz-coast", "coast")
+#: the paper's baseline names: a method with its planner
+COMBINATIONS = {"coast+fd": ("coast", "fd"), "coast+z3": ("coast", "z3")}
 #: Fast Downward search names PDDLStream code passes as ``planner=``: all mean "use FD" here
 FD_SEARCH_NAMES = {"ff-astar", "ff-wastar1", "ff-wastar2", "ff-wastar3", "ff-wastar4",
                    "ff-eager", "ff-lazy", "ff-ehc", "lmcut-astar", "max-astar", "add-astar",
@@ -54,12 +56,18 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3"
           **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
 
+    ``method`` is ``incremental``, ``viz-coast``, ``coast`` (COAST's loop and prefix blocks,
+    :mod:`coast_z3.refine.coast`) or a baseline name, ``coast+fd`` / ``coast+z3``, which also
+    picks the planner.
+
     ``method="viz-coast"`` takes ``feedback`` (the VLM side: an object with ``revise``,
     ``relax`` and ``repair``, e.g. :class:`coast_z3.vlm.VisualReasoner`) or a bare ``revise``
     hook; ``feedback_size`` is the paper's K."""
+    if method in COMBINATIONS:
+        method, planner = COMBINATIONS[method]
     if method not in METHODS:
-        raise ValueError(f"method {method!r} is not available yet; available: "
-                         f"{', '.join(METHODS)}")
+        raise ValueError(f"unknown method {method!r}; available: "
+                         f"{', '.join(METHODS + tuple(COMBINATIONS))}")
     stats: dict[str, Any] = {"method": method}
     name = _planner_name(planner, stats)
     stats["planner"] = name
@@ -79,10 +87,20 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3"
         rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     if method != "viz-coast" and (feedback is not None or revise is not None):
         raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
-    chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
-              else IncrementalMethod())
-    result = refine(loaded, chosen, name, max_time=max_time,
-                    max_failures=max_refinement_failures, constraints=rules)
+    if method == "coast":
+        if rules is not None and len(rules):
+            raise ValueError("method='coast' learns its own prefix blocks; it takes no "
+                             "constraints file (use viz-coast)")
+        ratio = float(pddlstream_kwargs.get("search_sample_ratio", 1.0))
+        stats["ignored_options"] = [o for o in stats["ignored_options"]
+                                    if o != "search_sample_ratio"]
+        result = refine_coast(loaded, name, max_time=max_time,
+                              max_failures=max_refinement_failures, search_sample_ratio=ratio)
+    else:
+        chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
+                  else IncrementalMethod())
+        result = refine(loaded, chosen, name, max_time=max_time,
+                        max_failures=max_refinement_failures, constraints=rules)
     stats.update(result.stats)
     stats.update(status=result.status, reason=result.reason)
     if result.plan is None:

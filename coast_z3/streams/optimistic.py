@@ -11,8 +11,9 @@ dependency order. Sampling these, in order, is what refinement does.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from ..pddl.model import (
     And,
@@ -220,10 +221,13 @@ def relied_atoms(domain: Domain, name: str, args: Sequence[str],
 
 def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
                 optimistic: OptimisticFacts,
-                states: Sequence[set[Atom]] | None = None) -> list[StreamResult]:
+                states: Sequence[set[Atom]] | None = None,
+                priority: Callable[[StreamResult], Any] | None = None) -> list[StreamResult]:
     """The stream results a task plan relies on, each after the results it depends on.
     With ``states`` (the facts true before each step, static and certified ones included),
-    preconditions over derived predicates contribute the certified facts they rely on."""
+    preconditions over derived predicates contribute the certified facts they rely on.
+    ``priority`` orders the results where dependencies leave a choice (smallest first, its
+    producers just before it), as COAST orders by expected cost so that failures come early."""
     needed: dict[tuple[str, tuple[str, ...], int], StreamResult] = {}
     stack: list[Atom] = []
     for step, (name, args) in enumerate(plan):
@@ -253,6 +257,13 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
         placed.add(result.key)
         ordered.append(result)
 
-    for result in sorted(needed.values(), key=lambda r: (r.level, r.stream.name, r.inputs)):
+    def rank(r: StreamResult):
+        # fluent streams last: they read the poses other results bind (through the state's
+        # facts, not through their inputs, so the input order cannot see that dependency)
+        base = (r.level, r.stream.name, r.inputs)
+        first = (bool(r.stream.fluents),)
+        return first + base if priority is None else first + (priority(r), *base)
+
+    for result in sorted(needed.values(), key=rank):
         place(result)
     return ordered
