@@ -24,7 +24,7 @@ from . import __version__
 from .errors import CoastZ3Error
 
 EXIT_OK, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-DEFAULT_PLANNER = "z3"
+DEFAULT_PLANNER = "auto"  # pysat, or z3 for raw Z3 callbacks: measured (docs/benchmarks.md)
 log = logging.getLogger("coast_z3")
 
 
@@ -83,6 +83,9 @@ def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> 
     }
     stats.update({k: (round(v, 6) if isinstance(v, float) else v)
                   for k, v in result.stats.items()})
+    if "backend" in stats:  # auto: say which backend planned, and what was asked for
+        stats["planner_requested"] = args.planner
+        stats["planner"] = stats.pop("backend")
     if result.diagnostics:
         stats["diagnostics"] = dict(result.diagnostics)
     if not result.status.solved:
@@ -107,7 +110,7 @@ def _run_plan(args: argparse.Namespace, domain_path: str, problem_path: str) -> 
     steps = [[a.name, *a.args] for a in plan]
     lines = [f"({' '.join(step)})" for step in steps]
     lines.append(f"; {len(plan)} step(s), cost {result.cost:g}, {total:.3f} s "
-                 f"({args.planner}); validated")
+                 f"({stats['planner']}); validated")
     _emit(args, _result_payload("solved", result.reason, steps, result.cost, total, stats),
           "\n".join(lines))
     return EXIT_OK

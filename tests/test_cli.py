@@ -32,7 +32,8 @@ def test_plan_json_contract(blocks, capsys):
     assert all(isinstance(step, list) and all(isinstance(x, str) for x in step)
                for step in payload["plan"])
     assert payload["cost"] == len(payload["plan"])
-    assert payload["stats"]["validated"] is True and payload["stats"]["planner"] == "z3"
+    assert payload["stats"]["validated"] is True and payload["stats"]["planner"] == "pysat"
+    assert payload["stats"]["planner_requested"] == "auto"  # the default, a measured choice
 
 
 def test_plan_text_output_validates(blocks, capsys, tmp_path):
@@ -168,7 +169,7 @@ def test_no_command_is_usage_error(capsys):
 
 def test_console_script_and_module_entry_point_load_little():
     code = ("import sys; from coast_z3.cli import main; rc = main(['demo', '--json']); "
-            "heavy = sorted(m for m in ('numpy', 'pybullet', 'anthropic', 'openai', 'pysat') "
+            "heavy = sorted(m for m in ('numpy', 'pybullet', 'anthropic', 'openai', 'PIL') "
             "if m in sys.modules); print(heavy, file=sys.stderr); sys.exit(rc)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

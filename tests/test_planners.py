@@ -96,3 +96,26 @@ def test_features_are_checked_before_planning():
     assert {"conditional-effects", "derived-predicates"} <= task_features(task)
     with pytest.raises(PlannerError, match="does not support constraints"):
         solve_task("bfs", task, constraints=object())
+
+
+def test_auto_picks_pysat_and_z3_for_raw_callbacks():
+    from coast_z3.constraints.builder import ConstraintBuilder
+    from coast_z3.domains import classical
+    from coast_z3.pddl import ground, parse_domain, parse_problem
+    from coast_z3.planners import create_planner
+
+    domain = parse_domain(classical.domain_text("blocksworld"))
+    problem = parse_problem(classical.blocksworld(4, seed=0), domain)
+    task = ground(domain, problem)
+    auto = create_planner("auto")
+    plain = auto.solve(task)
+    assert plain.status.solved and plain.stats["backend"] == "pysat"
+    c = ConstraintBuilder(domain, problem)
+
+    @c.z3
+    def anything(step, v):
+        return True
+
+    raw = auto.solve(task, c.build())
+    assert raw.status.solved and raw.stats["backend"] == "z3" and auto.last_backend == "z3"
+    assert raw.plan and len(raw.plan) == len(plain.plan)  # same encoding, same horizon

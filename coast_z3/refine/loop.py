@@ -304,13 +304,13 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
     return PlanRefinement(plan, ordered, failure=failure, failed=failed)
 
 
-def refine_incremental(loaded: LoadedProblem, planner: str = "z3",
+def refine_incremental(loaded: LoadedProblem, planner: str = "auto",
                        **options: Any) -> RefinementResult:
     """Solve ``loaded`` with the ``incremental`` method (see :func:`refine`)."""
     return refine(loaded, IncrementalMethod(), planner, **options)
 
 
-def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
+def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
            max_time: float = 60.0, max_failures: int = 100, attempts: int = 10,
            max_level: int = 3, constraints: ConstraintSet | None = None,
            fail_fast: bool = False, **planner_options: Any) -> RefinementResult:
@@ -337,6 +337,9 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "z3", *,
                      stream_calls=samplers.calls, samples_discarded=samplers.discarded,
                      total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))
+        backend = getattr(task_planner, "last_backend", None)
+        if backend is not None:  # auto: the backend that planned
+            stats["backend"] = backend
         for counter in ("revisions", "relaxations", "repairs"):
             if hasattr(method, counter):
                 stats[counter] = getattr(method, counter)

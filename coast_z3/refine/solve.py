@@ -49,7 +49,7 @@ def _planner_name(planner: str, stats: dict[str, Any]) -> str:
         raise
 
 
-def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3",
+def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "auto",
           constraints: str | os.PathLike | ConstraintSet | None = None,
           max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
           feedback_size: int = 5, revise: Any = None, feedback: Any = None,
@@ -102,6 +102,9 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "z3"
         result = refine(loaded, chosen, name, max_time=max_time,
                         max_failures=max_refinement_failures, constraints=rules)
     stats.update(result.stats)
+    if "backend" in stats:  # auto: report the backend that planned
+        stats["planner_requested"] = stats["planner"]
+        stats["planner"] = stats.pop("backend")
     stats.update(status=result.status, reason=result.reason)
     if result.plan is None:
         return Solution(None, INF, Certificate([], []), stats)

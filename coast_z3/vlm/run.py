@@ -103,7 +103,7 @@ def infer_constraints(domain: str, index: int, provider: VLMProvider, config: VL
 
 
 def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider | None,
-                   config: VLMConfig | None = None, *, planner: str = "z3",
+                   config: VLMConfig | None = None, *, planner: str = "auto",
                    constraints_file: str | os.PathLike | None = None, seed: int = 0,
                    max_time: float = 600.0, feedback_size: int = 5,
                    transcript: str | os.PathLike | None = None,

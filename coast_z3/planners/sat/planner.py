@@ -63,13 +63,14 @@ class SatSession:
     """One ground task encoded on one persistent solver, with constraints that come and go."""
 
     def __init__(self, task: GroundTask, solver: str = "z3", encoding: str = "exists",
-                 mutexes: bool = True) -> None:
+                 mutexes: bool = True, context=None) -> None:
         self.task = task
         t0 = time.perf_counter()
         self.groups = mutex_groups(task) if mutexes else ()
         self.invariant_time_s = time.perf_counter() - t0
         self.encoding = Encoding(task, encoding, self.groups)
-        self.solver = SOLVERS[solver]()
+        self.solver = (SOLVERS[solver](context=context) if context is not None
+                       else SOLVERS[solver]())
         self.solver_name = solver
         self.helper = ConstraintClauses(self.encoding)
         self.active: dict[str, _Active] = {}
@@ -302,6 +303,7 @@ class SatPlanner:
         self.max_horizon = max_horizon
         self.use_mutexes = mutexes
         self.session: SatSession | None = None
+        self._context = None
         if schedule != "interleaved":
             list(horizons(schedule, 1))  # validate the schedule name now, not mid-search
 
@@ -309,7 +311,12 @@ class SatPlanner:
         """The live session of ``task`` (kept from the last call) or a new one."""
         if self.session is not None and self.session.task is task:
             return self.session, True
-        self.session = SatSession(task, self.solver_name, self.encoding, self.use_mutexes)
+        if self.solver_name == "z3" and self._context is None:
+            import z3
+
+            self._context = z3.Context()  # shared by this planner's sessions, one per task
+        self.session = SatSession(task, self.solver_name, self.encoding, self.use_mutexes,
+                                  context=self._context)
         return self.session, False
 
     def solve(self, task: GroundTask, constraints: ConstraintSet | None = None, *,

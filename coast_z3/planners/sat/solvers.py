@@ -41,61 +41,60 @@ def _remaining_ms(deadline: float | None) -> int | None:
 
 
 class Z3Solver:
-    """Z3 through SMT-LIB2 text; ``logic='QF_FD'`` selects its SAT-core (fastest here)."""
+    """Z3 fed DIMACS text; ``logic='QF_FD'`` selects its SAT core (fastest here).
+
+    Clauses go in as DIMACS (``Z3_solver_from_string`` reads it, and successive calls share
+    the variables): 2.5x faster for Z3 to parse than the same clauses in SMT-LIB2, and the
+    text is cheaper to build. DIMACS variable ``n`` is the Z3 constant with the *integer*
+    symbol ``n`` (printed ``k!n``), which is how assumptions, model reads and raw callbacks
+    name it."""
 
     name = "z3"
 
-    def __init__(self, logic: str | None = "QF_FD") -> None:
+    def __init__(self, logic: str | None = "QF_FD", context=None) -> None:
         import z3
 
         self._z3 = z3
-        self.ctx = z3.Context()
+        # a Z3 context costs ~7-13 ms to make: a planner passes one for all its solvers
+        self.ctx = context if context is not None else z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
         self.declared = 0
-        self._names: list[str] = [""]
-        self._negations: list[str] = [""]
         self._model = None
         self._core: list[int] = []
         self._bools: dict[int, object] = {}
         self._decls: dict[int, object] = {}  # variable -> raw func_decl pointer (ref held)
+        self._pending: list[str] = []
 
     def add(self, clauses: Sequence[Clause], num_vars: int) -> None:
-        # literal text is looked up, not formatted: index v is "v<v>", index -v "(not v<v>)"
-        names = self._names
-        parts: list[str] = []
-        if num_vars > self.declared:
-            fresh = range(self.declared + 1, num_vars + 1)
-            parts.extend(f"(declare-const v{i} Bool)" for i in fresh)
-            names.extend(f"v{i}" for i in fresh)
-            self._negations.extend(f"(not v{i})" for i in fresh)
-            self.declared = num_vars
-        negations = self._negations
-        for clause in clauses:
-            if len(clause) == 1:
-                x = clause[0]
-                parts.append(f"(assert {names[x] if x > 0 else negations[-x]})")
-            elif not clause:
-                parts.append("(assert false)")
-            else:
-                parts.append("(assert (or " + " ".join(
-                    [names[x] if x > 0 else negations[-x] for x in clause]) + "))")
-        if parts:
-            self.solver.from_string("\n".join(parts))
+        # buffered until the next solve: every from_string call costs ~2 ms on its own
+        self.declared = max(self.declared, num_vars)
+        self._pending.extend(" ".join(map(str, clause)) + " 0" if clause else "0"
+                             for clause in clauses)
+
+    def _flush(self) -> None:
+        if self._pending:
+            header = f"p cnf {self.declared} {len(self._pending)}"
+            self.solver.from_string(header + "\n" + "\n".join(self._pending))
+            self._pending = []
 
     def add_expr(self, expr) -> None:
         """Assert a z3 Boolean built in this solver's context (raw callbacks)."""
+        self._flush()
         self.solver.add(expr)
 
     def bool(self, var: int):
         ref = self._bools.get(var)
         if ref is None:
-            ref = self._z3.Bool(f"v{var}", self.ctx)
+            z3, ctx = self._z3, self.ctx.ref()
+            ref = z3.BoolRef(z3.Z3_mk_const(ctx, z3.Z3_mk_int_symbol(ctx, var),
+                                            z3.Z3_mk_bool_sort(ctx)), self.ctx)
             self._bools[var] = ref
         return ref
 
     def solve(self, assumptions: Sequence[int], deadline: float | None,
               conflicts: int | None = None) -> bool | None:
         z3 = self._z3
+        self._flush()
         ms = _remaining_ms(deadline)
         self.solver.set("timeout", ms if ms is not None else 4294967295)
         self.solver.set("max_conflicts", conflicts if conflicts is not None else 4294967295)
@@ -107,7 +106,7 @@ class Z3Solver:
         if answer == z3.unsat:
             core = {str(x) for x in self.solver.unsat_core()}
             self._core = [a for a in assumptions
-                          if (f"v{a}" if a > 0 else f"Not(v{-a})") in core]
+                          if (f"k!{a}" if a > 0 else f"Not(k!{-a})") in core]
             return False
         return None
 
@@ -115,7 +114,7 @@ class Z3Solver:
         decl = self._decls.get(var)
         if decl is None:
             z3, ctx = self._z3, self.ctx.ref()
-            decl = z3.Z3_mk_func_decl(ctx, z3.Z3_mk_string_symbol(ctx, f"v{var}"), 0,
+            decl = z3.Z3_mk_func_decl(ctx, z3.Z3_mk_int_symbol(ctx, var), 0,
                                       (z3.Sort * 0)(), z3.Z3_mk_bool_sort(ctx))
             z3.Z3_inc_ref(ctx, z3.Z3_func_decl_to_ast(ctx, decl))  # lives with the context
             self._decls[var] = decl
