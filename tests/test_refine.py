@@ -314,3 +314,14 @@ def test_stream_plan_priority_respects_dependencies_and_puts_fluent_streams_last
     position = {r.key: i for i, r in enumerate(tests_first)}
     first_test = min(position[r.key] for r in tests_first if r.stream.name == "test-cfree")
     assert first_test <= min(position[r.key] for r in plain if r.stream.name == "test-cfree")
+
+
+def test_a_refinement_failure_records_the_partial_bindings():
+    from coast_z3.domains import toy
+
+    result = refine_incremental(load(toy.benchmark_problem(0)), "pysat")
+    failure = result.failures[0]
+    assert failure.stream == "test-cfree"
+    bound = dict(failure.bindings)
+    assert bound and all(name.startswith("#") for name in bound)
+    assert failure.inputs[1] in bound.values()  # the sampled pose that collided

@@ -43,6 +43,8 @@ class RefinementFailure:
     state: frozenset[Atom]
     reason: str
     plan: tuple[tuple[str, tuple[str, ...]], ...] = ()  # the symbolic plan that failed
+    # the partial bindings when it failed: optimistic object -> the real value bound to it
+    bindings: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass
@@ -300,7 +302,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
         failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
                                   for x in failed.inputs),
         step, plan[step], symbolic,
-        f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan))
+        f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan),
+        tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())))
     return PlanRefinement(plan, ordered, failure=failure, failed=failed)
 
 
