@@ -325,3 +325,26 @@ def test_a_refinement_failure_records_the_partial_bindings():
     bound = dict(failure.bindings)
     assert bound and all(name.startswith("#") for name in bound)
     assert failure.inputs[1] in bound.values()  # the sampled pose that collided
+
+
+def test_rules_certify_facts_from_their_premises():
+    """PDDLStream's :rule: (Placeable ?b ?p) follows from (Pose ?b ?p); the place action needs
+    it. Without rules no plan exists; with them the stream plan samples the premises."""
+    from coast_z3.domains import toy
+
+    domain = toy.DOMAIN.replace("(CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p))",
+                                "(CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p) (Placeable ?b ?p))")
+    domain = domain.replace("(Contained ?b ?p ?r) (not (UnsafePose ?b ?p)))",
+                            "(Contained ?b ?p ?r) (Placeable ?b ?p) (not (UnsafePose ?b ?p)))")
+    assert domain != toy.DOMAIN
+    streams = toy.STREAMS[:-1] + """
+  (:rule :inputs (?b ?p) :domain (Pose ?b ?p) :certified (Placeable ?b ?p)))"""
+    base = toy.benchmark_problem(0)
+    problem = PDDLProblem(domain, base.constant_map, streams, base.stream_map, base.init,
+                          base.goal)
+    result = refine_incremental(load(problem), "pysat")
+    assert result.status == "solved", result.reason
+    assert any(f[0] == "placeable" for f in result.stats["preimage"])
+    without = PDDLProblem(domain, base.constant_map, toy.STREAMS, base.stream_map, base.init,
+                          base.goal)
+    assert refine_incremental(load(without), "pysat").status == "unsolvable"

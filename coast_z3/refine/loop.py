@@ -26,7 +26,7 @@ from ..pddl.validate import validate_plan
 from ..planners import create_planner
 from ..streams.generator import get_next
 from ..streams.language import Action
-from ..streams.optimistic import StreamResult, relied_atoms, stream_plan
+from ..streams.optimistic import StreamResult, is_rule, relied_atoms, stream_plan
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .methods import IncrementalMethod, Method
 
@@ -105,6 +105,8 @@ class _Samplers:
         until there is one. Outputs are kept: a pose that collides in one state may be fine
         in the next. A fluent stream gets ``fluents=``: the state's facts over its declared
         predicates, as value tuples; each distinct fluent state is its own instance."""
+        if is_rule(stream):
+            return ()  # a :rule's facts follow from its premises: nothing to evaluate
         key = self.key(stream, inputs, fluents)
         if len(self.outputs.get(key, ())) > index:
             return self.outputs[key][index]

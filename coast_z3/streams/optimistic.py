@@ -77,6 +77,23 @@ def _bindings(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]],
             yield from _bindings(rest, index, new)
 
 
+#: the name prefix of a ``:rule`` treated as a stream: a test that always holds (no Python
+#: function to call; a colon never appears in a PDDL name, so nothing collides with it)
+RULE = ":rule-"
+
+
+def is_rule(name: str) -> bool:
+    return name.startswith(RULE)
+
+
+def rule_streams(streams: StreamPDDL) -> tuple[StreamDecl, ...]:
+    """PDDLStream's ``:rule``s as streams without outputs whose facts always hold: they take
+    part in optimistic instantiation and in stream plans (so the results their premises need
+    are sampled), and refinement never calls anything for them."""
+    return tuple(StreamDecl(f"{RULE}{i}", rule.inputs, rule.domain, (), rule.certified, (),
+                            rule.line) for i, rule in enumerate(streams.rules))
+
+
 def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                 max_level: int = 3, max_results: int = 5000,
                 copies: dict[tuple[str, tuple[str, ...]], int] | None = None,
@@ -94,9 +111,10 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
     results: list[StreamResult] = []
     certified_by: dict[Atom, StreamResult] = {}
     seen: set[tuple[str, tuple[str, ...]]] = set()
+    declared = streams.streams + rule_streams(streams)
     for level in range(max_level):
         new_results: list[StreamResult] = []
-        for stream in streams.streams:
+        for stream in declared:
             for binding in _bindings(list(stream.domain), index, {}):
                 if any(v not in binding for v in stream.inputs):
                     continue  # an input no domain atom binds: PDDLStream requires them bound
