@@ -348,3 +348,26 @@ def test_rules_certify_facts_from_their_premises():
     without = PDDLProblem(domain, base.constant_map, toy.STREAMS, base.stream_map, base.init,
                           base.goal)
     assert refine_incremental(load(without), "pysat").status == "unsolvable"
+
+
+def test_stream_functions_give_the_refined_plan_its_cost():
+    from coast_z3.domains import toy
+
+    domain = toy.DOMAIN.replace(":derived-predicates :equality)",
+                                ":derived-predicates :equality :action-costs)")
+    domain = domain.replace("(UnsafePose ?b ?p))\n", "(UnsafePose ?b ?p))\n"
+                            "  (:functions (Travel ?b ?p) (total-cost))\n", 1)
+    domain = domain.replace("(In ?b ?r) (not (Holding ?b)))))",
+                            "(In ?b ?r) (not (Holding ?b)) (increase (total-cost) "
+                            "(Travel ?b ?p)))))")
+    assert domain.count("Travel") == 2
+    streams = toy.STREAMS[:-1] + "\n  (:function (Travel ?b ?p) (Pose ?b ?p)))"
+    base = toy.benchmark_problem(0)
+    stream_map = dict(base.stream_map, travel=lambda block, pose: abs(pose - 2.0))
+    problem = PDDLProblem(domain, base.constant_map, streams, stream_map, base.init, base.goal)
+    import coast_z3
+
+    solution = coast_z3.solve(problem, planner="pysat")
+    assert solution.plan is not None, solution.stats["reason"]
+    expected = sum(abs(a.args[1] - 2.0) for a in solution.plan if a.name == "place")
+    assert solution.cost == pytest.approx(expected) and solution.cost > 4

@@ -190,6 +190,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             sampling_spent += time.perf_counter() - t0
             if attempt.failure is None:
                 stats["preimage"] = attempt.preimage
+                stats["cost"] = attempt.cost
                 return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
                               f"after {len(failures)} refinement failure(s)")
             failures.append(attempt.failure)

@@ -21,7 +21,7 @@ from ..constraints.builder import ConstraintBuilder
 from ..constraints.model import ConstraintSet
 from ..errors import ConstraintError, StreamFunctionError
 from ..pddl.ground import ground
-from ..pddl.model import Atom, Problem, TypedName
+from ..pddl.model import Atom, FunctionTerm, Problem, TypedName
 from ..pddl.validate import validate_plan
 from ..planners import create_planner
 from ..streams.generator import get_next
@@ -238,9 +238,19 @@ def _check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
     steps = [(name, tuple(bindings.get(a, a) for a in args)) for name, args in plan]
     used.update(a for _, args in steps for a in args)
     constants = {c.name for c in loaded.domain.constants}
+    numeric: dict[FunctionTerm, float] = {FunctionTerm("total-cost"): 0.0}
+    for name, args in steps:  # cost terms on real values, for the validator's arithmetic
+        action = loaded.domain.action(name)
+        binding = dict(zip((p.name for p in action.parameters), args))
+        for amount in _cost_amounts(action):
+            if isinstance(amount, FunctionTerm):
+                term = FunctionTerm(amount.name, tuple(binding.get(a, a) for a in amount.args))
+                numeric[term] = _function_value(
+                    loaded, amount.name, [loaded.session.value(a) for a in term.args])
     problem = Problem("refined", loaded.domain.name,
                       tuple(TypedName(o) for o in sorted(used) if o not in constants),
-                      tuple(sorted(real_facts, key=str)), goal=loaded.goal)
+                      tuple(sorted(real_facts, key=str)), tuple(numeric.items()),
+                      goal=loaded.goal)
     check = validate_plan(loaded.domain, problem, steps)
     if not check.valid:
         raise RuntimeError(f"internal error: the refined plan does not validate on real "
@@ -269,6 +279,55 @@ class PlanRefinement:
     preimage: list[tuple] = field(default_factory=list)
     failure: RefinementFailure | None = None
     failed: StreamResult | None = None
+    cost: float | None = None
+
+
+def _cost_amounts(action) -> list:
+    """The amounts of an action schema's ``increase (total-cost)`` effects."""
+    from ..pddl.model import AndEffect, IncreaseCost, When
+
+    found, stack = [], [action.effect]
+    while stack:
+        effect = stack.pop()
+        if isinstance(effect, AndEffect):
+            stack.extend(effect.effects)
+        elif isinstance(effect, When):
+            stack.append(effect.effect)
+        elif isinstance(effect, IncreaseCost):
+            found.append(effect.amount)
+    return found
+
+
+def _function_value(loaded: LoadedProblem, name: str, values: list) -> float:
+    """A stream.pddl ``:function`` on real values; other functions: PDDLStream's unit 1."""
+    if name in {f.name for f in loaded.streams.functions}:
+        return float(loaded.stream_map[name](*values))
+    return 1.0
+
+
+def plan_cost(loaded: LoadedProblem, plan: list[Action]) -> float:
+    """The cost of a refined plan: each action's ``(increase (total-cost) ...)`` terms, a
+    stream.pddl ``:function`` evaluated by its Python function on the real values (the
+    planner saw unit costs, as PDDLStream's optimistic search does), a number as it is; in a
+    domain without action costs every action costs 1."""
+    amounts = _cost_amounts
+    # with action costs an action without a cost effect costs 0 (PDDL); without, 1 each
+    uses_costs = any(amounts(a) for a in loaded.domain.actions)
+    total = 0.0
+    for step in plan:
+        action = loaded.domain.action(step.name)
+        binding = dict(zip((p.name for p in action.parameters), step.args))
+        if not uses_costs:
+            total += 1.0
+        for amount in amounts(action):
+            if isinstance(amount, FunctionTerm):
+                values = [binding.get(a, loaded.session.value(a)
+                                      if a in loaded.session.objects() else a)
+                          for a in amount.args]
+                total += _function_value(loaded, amount.name, values)
+            else:
+                total += float(amount)
+    return total
 
 
 def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers,
@@ -291,8 +350,9 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
 
         preimage = [(atom.predicate, *real(atom.args))
                     for result in ordered for atom in result.certified]
-        return PlanRefinement(plan, ordered, [Action(name, real(args)) for name, args in plan],
-                              preimage)
+        refined = [Action(name, real(args)) for name, args in plan]
+        return PlanRefinement(plan, ordered, refined, preimage,
+                              cost=plan_cost(loaded, refined))
     step = _first_use(loaded, plan, failed, states)
     state = task.initial_state()
     for action in actions[:step]:
@@ -386,6 +446,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts)
             if attempt.failure is None:
                 stats["preimage"] = attempt.preimage
+                stats["cost"] = attempt.cost
                 return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
                               f"after {len(failures)} refinement failure(s)")
             failures.append(attempt.failure)

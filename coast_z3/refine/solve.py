@@ -110,4 +110,6 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
         return Solution(None, INF, Certificate([], []), stats)
     all_facts = [tuple(f) for f in problem.init] + stats.get("preimage", [])
     certificate = Certificate(all_facts, stats.get("preimage", []))
-    return Solution(result.plan, float(len(result.plan)), certificate, stats)
+    cost = stats.get("cost")
+    return Solution(result.plan, float(len(result.plan)) if cost is None else cost,
+                    certificate, stats)
