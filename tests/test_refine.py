@@ -371,3 +371,35 @@ def test_stream_functions_give_the_refined_plan_its_cost():
     assert solution.plan is not None, solution.stats["reason"]
     expected = sum(abs(a.args[1] - 2.0) for a in solution.plan if a.name == "place")
     assert solution.cost == pytest.approx(expected) and solution.cost > 4
+
+
+def test_external_predicates_are_evaluated_lazily_as_negated_tests():
+    """PDDLStream's :predicate: (Collide ...) is assumed false while planning and evaluated
+    on the real poses during refinement; a true value is a refinement failure."""
+    from coast_z3.domains import toy
+
+    domain = toy.DOMAIN.replace("(CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p))",
+                                "(Collide ?b ?p ?b2 ?p2) (UnsafePose ?b ?p))")
+    domain = domain.replace("(not (CFree ?b ?p ?b2 ?p2))", "(Collide ?b ?p ?b2 ?p2)")
+    assert "CFree" not in domain
+    streams = toy.STREAMS.replace(
+        "(:stream test-cfree :inputs (?b ?p ?b2 ?p2) :domain (and (Pose ?b ?p) (Pose ?b2 ?p2))\n"
+        "    :certified (CFree ?b ?p ?b2 ?p2))",
+        "(:predicate (Collide ?b ?p ?b2 ?p2) (and (Pose ?b ?p) (Pose ?b2 ?p2)))")
+    assert ":predicate" in streams
+    base = toy.benchmark_problem(0)
+    calls = []
+    widths = {"red": 1.0, "b1": 1.8}
+
+    def collide(block, pose, other, other_pose):
+        calls.append((block, other))
+        return abs(pose - other_pose) < (widths[block] + widths[other]) / 2
+
+    stream_map = {"sample-pose": base.stream_map["sample-pose"], "collide": collide}
+    problem = PDDLProblem(domain, base.constant_map, streams, stream_map, base.init, base.goal)
+    result = refine_incremental(load(problem), "pysat")
+    assert result.status == "solved", result.reason
+    assert result.failures and result.failures[0].stream == "not-collide"
+    assert calls  # evaluated on real values, lazily
+    placed = {a.args[0]: a.args[1] for a in result.plan if a.name == "place"}
+    assert abs(placed["red"] - placed["b1"]) >= 1.4

@@ -74,6 +74,90 @@ def formula(expression: Any, session: Session, parameters: frozenset[str] = froz
     return _atom(expression, session, set(parameters))
 
 
+NEGATED = "not-"  # the prefix of the test stream that stands for an external predicate
+
+
+def _map_condition(cond: Condition, fn) -> Condition:
+    """``cond`` with every atom replaced by ``fn(atom)``."""
+    if isinstance(cond, Atom):
+        return fn(cond)
+    if isinstance(cond, Not):
+        return Not(_map_condition(cond.operand, fn))
+    if isinstance(cond, (And, Or)):
+        return type(cond)(tuple(_map_condition(c, fn) for c in cond.operands))
+    if isinstance(cond, Imply):
+        return Imply(_map_condition(cond.antecedent, fn), _map_condition(cond.consequent, fn))
+    if isinstance(cond, (Exists, ForAll)):
+        return type(cond)(cond.variables, _map_condition(cond.body, fn))
+    return cond
+
+
+def _map_effect(effect, fn):
+    from ..pddl.model import AndEffect, ForAllEffect, When
+
+    if isinstance(effect, AndEffect):
+        return AndEffect(tuple(_map_effect(e, fn) for e in effect.effects))
+    if isinstance(effect, When):
+        return When(_map_condition(effect.condition, fn), _map_effect(effect.effect, fn))
+    if isinstance(effect, ForAllEffect):
+        return ForAllEffect(effect.variables, _map_effect(effect.effect, fn))
+    return effect
+
+
+def externalize_predicates(domain: Domain, streams: StreamPDDL, stream_map: dict[str, Any]
+                           ) -> tuple[Domain, StreamPDDL, dict[str, Any]]:
+    """PDDLStream's external ``:predicate``s as negated test streams.
+
+    An external predicate (a collision check, say) is evaluated lazily on real values and
+    assumed false while planning optimistically. That is exactly a test stream of its
+    negation used negated: every ``(P args)`` in the domain becomes ``(not (not-P args))``,
+    the test stream ``not-P`` (P's domain, certifying ``(not-P args)``) runs ``not P(...)``,
+    and the plan relies on the ``not-P`` facts it needs, found and checked like any test."""
+    if not streams.predicates:
+        return domain, streams, stream_map
+    from dataclasses import replace
+
+    from ..pddl.model import Predicate
+    from .generator import from_test
+    from .parser import StreamDecl
+
+    declared = {p.name for p in domain.predicates}
+    names = {}
+    for external in streams.predicates:
+        name = NEGATED + external.name
+        if external.name not in declared:
+            raise StreamError(f"external predicate {external.name!r} is not declared in the "
+                              "domain's :predicates", filename=streams.filename,
+                              line=external.line)
+        if name in declared:
+            raise StreamError(f"the domain already has a predicate {name!r}, the name the "
+                              f"negation of {external.name!r} needs", filename=streams.filename,
+                              line=external.line)
+        names[external.name] = name
+
+    def swap(atom: Atom) -> Condition:
+        name = names.get(atom.predicate)
+        return atom if name is None else Not(Atom(name, atom.args))
+
+    new_domain = replace(
+        domain,
+        predicates=domain.predicates + tuple(
+            Predicate(names[e.name], tuple(TypedName(v) for v in e.parameters))
+            for e in streams.predicates),
+        actions=tuple(replace(a, precondition=_map_condition(a.precondition, swap),
+                              effect=_map_effect(a.effect, swap)) for a in domain.actions),
+        axioms=tuple(replace(x, condition=_map_condition(x.condition, swap))
+                     for x in domain.axioms))
+    tests = tuple(StreamDecl(names[e.name], e.parameters, e.domain, (),
+                             (Atom(names[e.name], e.parameters),), (), e.line)
+                  for e in streams.predicates)
+    new_map = dict(stream_map)
+    for external in streams.predicates:
+        check = stream_map[external.name]
+        new_map[names[external.name]] = from_test(lambda *a, _f=check: not _f(*a))
+    return new_domain, replace(streams, streams=streams.streams + tests, predicates=()), new_map
+
+
 def load(problem: PDDLProblem, seed: int = 0) -> LoadedProblem:
     """Parse the domain and streams, intern the init facts, check the stream map."""
     domain = parse_domain(problem.domain_pddl, "domain.pddl")
@@ -91,6 +175,7 @@ def load(problem: PDDLProblem, seed: int = 0) -> LoadedProblem:
                          tuple(r for p in parsed for r in p.rules),
                          parsed[0].filename if parsed else None)
     stream_map = streams.check_stream_map(problem.stream_map or {})
+    domain, streams, stream_map = externalize_predicates(domain, streams, stream_map)
     session = Session(seed, problem.constant_map)
     init = frozenset(_atom(f, session, set()) for f in problem.init)
     goal = formula(problem.goal, session)
