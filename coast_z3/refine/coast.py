@@ -5,8 +5,9 @@ continuation of the failed prefix, and nothing else. Block ``j`` gets 0-ary *pre
 ``coast-log-j-0 .. coast-log-j-k``: ``coast-log-j-i`` holds while the plan so far is exactly
 ``a_0 .. a_{i-1}`` (the first is in the initial state; action ``a_i``, its arguments matched
 by equality, moves the flag from ``i`` to ``i + 1``; every action clears the flags it does not
-advance). ``a_k`` gets the precondition ``(not (and (coast-log-j-k) (= params args_k)))``: it
-is impossible right after the failed prefix and nowhere else. Arguments that are optimistic
+advance); the last step of the prefix sets ``(coast-fail-j args_k)`` instead (over ``a_k``'s
+matched arguments), and ``a_k`` gets the precondition ``(not (coast-fail-j params))``: it is
+impossible right after the failed prefix and nowhere else. Arguments that are optimistic
 objects (stream outputs, ``#p1``) are not matched: as in COAST, where stream outputs are not
 part of the symbolic plan, the block means "this action sequence, whatever the samples", and
 COAST's re-enqueued older constraint sets (below) keep the method probabilistically complete.
@@ -48,13 +49,14 @@ from ..pddl.model import (
     Not,
     Predicate,
     Problem,
+    TypedName,
     When,
 )
 from ..planners import create_planner
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .loop import RefinementFailure, RefinementResult, _Samplers, refine_plan
 
-LOG = "coast-log-"
+LOG, FAIL = "coast-log-", "coast-fail-"
 Step = tuple[str, tuple[str, ...]]
 Block = tuple[tuple[Step, ...], int]
 
@@ -83,15 +85,27 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
         return [Equal(p.name, a) for p, a in zip(action.parameters, args) if not wildcard(a)]
 
     for j, (plan, k) in enumerate(blocks):
-        # prefix flags: coast-log-j-i holds while the plan so far is exactly a_0 .. a_{i-1}
-        prefix = [Atom(f"{LOG}{j}-{i}", ()) for i in range(k + 1)]
-        predicates += [Predicate(flag.predicate, ()) for flag in prefix]
+        # prefix flags: coast-log-j-i holds while the plan so far is exactly a_0 .. a_{i-1};
+        # the last one is the fail atom over a_k's matched arguments, so that the blocked
+        # action's precondition is one negative literal: a (not (and flag (= ..) ..)) there
+        # is a disjunction to Fast Downward, which splits the action once per disjunct and
+        # per block (3^7 copies after 7 blocks: 200k unary operators, 7 s per call)
+        name, args = plan[k]
+        blocked = domain.action(name)
+        if blocked is None:
+            raise ValueError(f"a COAST block names an unknown action {name!r}")
+        kept = [(p, a) for p, a in zip(blocked.parameters, args) if not wildcard(a)]
+        named.update(a for _, a in kept)
+        fail = Predicate(f"{FAIL}{j}", tuple(TypedName(f"?x{n}") for n in range(len(kept))))
+        fail_atom = Atom(fail.name, tuple(a for _, a in kept))
+        prefix = [Atom(f"{LOG}{j}-{i}", ()) for i in range(k)] + [fail_atom]
+        predicates += [Predicate(flag.predicate, ()) for flag in prefix[:-1]] + [fail]
         flags += prefix
         init.append(prefix[0])
         for i in range(k):
             condition = And((prefix[i], *matches(plan[i])))
             advance[plan[i][0]].append((condition, prefix[i + 1]))
-        extra_pre[plan[k][0]].append(Not(And((prefix[k], *matches(plan[k])))))
+        extra_pre[name].append(Not(Atom(fail.name, tuple(p.name for p, _ in kept))))
     actions = []
     for action in domain.actions:
         effects = [action.effect]
