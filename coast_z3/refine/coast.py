@@ -11,8 +11,8 @@ impossible right after the failed prefix and nowhere else. Arguments that are op
 objects (stream outputs, ``#p1``) are not matched: as in COAST, where stream outputs are not
 part of the symbolic plan, the block means "this action sequence, whatever the samples", and
 COAST's re-enqueued older constraint sets (below) keep the method probabilistically complete.
-COAST itself numbers steps with timestep objects and logs each action at its step; the
-prefix flags are the same automaton with one flag per prefix length, and no step objects.
+COAST's own logs are sticky facts over action arguments, which also fire when the prefix's
+actions recur later in a plan; the flags hold only along the exact prefix (architecture.md).
 The rewrite is plain PDDL on our parsed model (COAST edits PDDL text), so the same domain
 serves Fast Downward (``coast+fd``) and the SAT planners (``coast+z3``: COAST's overhead on
 the Z3 planner, a new task per constraint set).
