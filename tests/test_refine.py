@@ -403,3 +403,28 @@ def test_external_predicates_are_evaluated_lazily_as_negated_tests():
     assert calls  # evaluated on real values, lazily
     placed = {a.args[0]: a.args[1] for a in result.plan if a.name == "place"}
     assert abs(placed["red"] - placed["b1"]) >= 1.4
+
+
+def test_wild_outputs_bind_their_values_and_report_their_facts():
+    from coast_z3.domains import toy
+    from coast_z3.streams.generator import WildOutput
+
+    base = toy.benchmark_problem(0)
+    inner = base.stream_map["sample-pose"]
+
+    def sample_pose(block, region):
+        for batch in inner(block, region):
+            yield [WildOutput(tuple(o), [("Sampled", block, o[0])]) for o in batch]
+
+    stream_map = dict(base.stream_map, **{"sample-pose": sample_pose})
+    problem = PDDLProblem(base.domain_pddl, base.constant_map, base.stream_pddl, stream_map,
+                          base.init, base.goal)
+    import coast_z3
+
+    solution = coast_z3.solve(problem, planner="pysat")
+    assert solution.plan is not None, solution.stats["reason"]
+    wild = solution.stats["wild_facts"]
+    assert wild and all(f[0] == "Sampled" for f in wild)
+    placed = [a.args[1] for a in solution.plan if a.name == "place"]
+    assert all(any(f[2] == p for f in wild) for p in placed)
+    assert any(tuple(f) in set(solution.certificate.all_facts) for f in wild)

@@ -24,7 +24,7 @@ from ..pddl.ground import ground
 from ..pddl.model import Atom, FunctionTerm, Problem, TypedName
 from ..pddl.validate import validate_plan
 from ..planners import create_planner
-from ..streams.generator import get_next
+from ..streams.generator import WildOutput, get_next
 from ..streams.language import Action
 from ..streams.optimistic import StreamResult, is_rule, relied_atoms, stream_plan
 from ..streams.problem import LoadedProblem, optimistic_problem
@@ -75,6 +75,15 @@ class _Samplers:
         self.time_s = 0.0
         # per stream: [draws, draws that produced output, seconds]
         self.per_stream: dict[str, list] = {}
+        self.wild_facts: list[tuple[str, tuple]] = []
+
+    def _unwrap(self, stream: str, output) -> tuple:
+        """An output tuple; a ``WildOutput`` gives its values, and its extra facts are kept
+        (``wild_facts``: true facts about real values, reported with the solution)."""
+        if isinstance(output, WildOutput):
+            self.wild_facts.extend((stream, tuple(fact)) for fact in output.facts)
+            return tuple(output.values)
+        return tuple(output)
 
     def record(self, stream: str, produced: bool, seconds: float) -> None:
         entry = self.per_stream.setdefault(stream, [0, 0, 0.0])
@@ -139,7 +148,8 @@ class _Samplers:
                     raise TypeError(f"a stream function must yield lists of output tuples, "
                                     f"got {type(batch).__name__}")
                 if batch:
-                    self.outputs.setdefault(key, []).extend(tuple(o) for o in batch)
+                    self.outputs.setdefault(key, []).extend(self._unwrap(stream, o)
+                                                            for o in batch)
                     if len(self.outputs[key]) > index:
                         return self.outputs[key][index]
                     continue
@@ -399,6 +409,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     def finish(plan, status, reason):
         stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
                      stream_errors=samplers.errors, streams=samplers.report(),
+                     wild_facts=[fact for _, fact in samplers.wild_facts],
                      stream_calls=samplers.calls, samples_discarded=samplers.discarded,
                      total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))

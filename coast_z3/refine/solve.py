@@ -108,7 +108,8 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
     stats.update(status=result.status, reason=result.reason)
     if result.plan is None:
         return Solution(None, INF, Certificate([], []), stats)
-    all_facts = [tuple(f) for f in problem.init] + stats.get("preimage", [])
+    all_facts = ([tuple(f) for f in problem.init] + stats.get("preimage", [])
+                 + [tuple(f) for f in stats.get("wild_facts", [])])
     certificate = Certificate(all_facts, stats.get("preimage", []))
     cost = stats.get("cost")
     return Solution(result.plan, float(len(result.plan)) if cost is None else cost,
