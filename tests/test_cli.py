@@ -254,3 +254,10 @@ def test_render_a_pybullet_scene(tmp_path, capsys):
     assert image.size == (640, 480)
     assert len(image.convert("RGB").getcolors(maxcolors=1 << 20)) > 100  # not a blank frame
     assert main(["render", "--domain", "shelf-demo", "--problem", "31", "--out", str(out)]) == 2
+
+
+def test_solve_with_coast_reports_the_backend(capsys):
+    assert main(["solve", "--problem", "2", "--method", "coast", "--json"]) == 0
+    payload = _json(capsys)
+    assert payload["stats"]["method"] == "coast" and payload["stats"]["planner"] == "pysat"
+    assert payload["stats"]["refinement_failures"] >= 1 and set(payload["stats"]) >= SOLVE_STATS

@@ -167,6 +167,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
         stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
                      stream_errors=samplers.errors, stream_calls=samplers.calls,
                      streams=samplers.report(),
+                     **({"backend": task_planner.last_backend}
+                        if getattr(task_planner, "last_backend", None) else {}),
                      samples_discarded=samplers.discarded,
                      total_time_s=time.perf_counter() - start, queue_left=len(queue))
         return RefinementResult(plan, status, reason, failures, stats)
