@@ -56,7 +56,10 @@ def test_refinement_failures_until_nothing_is_left():
     narrow = (2.0, 2.5)
     loaded = load(problem([narrow], [narrow]))
     result = refine_incremental(loaded, "pysat", attempts=3, max_horizon=6)
-    assert result.status == "unsolvable" and result.plan is None
+    # the learned blocks leave no plan, so the loop restarts from the first constraints and
+    # samples on (probabilistic completeness) until the failure limit: no sample ever fits
+    assert result.status == "failure-limit" and result.plan is None
+    assert result.stats["restarts"] >= 1
     assert len(result.failures) >= 1 and result.failures[0].stream == "sample-pose"
 
 
@@ -428,3 +431,25 @@ def test_wild_outputs_bind_their_values_and_report_their_facts():
     placed = [a.args[1] for a in solution.plan if a.name == "place"]
     assert all(any(f[2] == p for f in wild) for p in placed)
     assert any(tuple(f) in set(solution.certificate.all_facts) for f in wild)
+
+
+def test_a_block_learned_from_unlucky_samples_is_undone_by_a_restart():
+    """The sampler yields nothing for its first draws (more than ``attempts``): the block it
+    causes leaves no plan; without restarts that was the end ("unsolvable")."""
+    from coast_z3.domains import toy
+
+    base = toy.benchmark_problem(0)
+    inner = base.stream_map["sample-pose"]
+    draws = {"n": 0}
+
+    def slow_start(block, region):
+        for batch in inner(block, region):
+            draws["n"] += 1
+            yield [] if block == "red" and draws["n"] <= 25 else batch
+
+    stream_map = dict(base.stream_map, **{"sample-pose": slow_start})
+    p = PDDLProblem(base.domain_pddl, base.constant_map, base.stream_pddl, stream_map,
+                    base.init, base.goal)
+    result = refine_incremental(load(p), "pysat", attempts=10)
+    assert result.status == "solved", result.reason
+    assert result.stats["restarts"] >= 1

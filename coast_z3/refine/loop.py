@@ -290,6 +290,7 @@ class PlanRefinement:
     failure: RefinementFailure | None = None
     failed: StreamResult | None = None
     cost: float | None = None
+    retryable: bool = False  # more samples could still change the outcome
 
 
 def _cost_amounts(action) -> list:
@@ -376,7 +377,13 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
         step, plan[step], symbolic,
         f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan),
         tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())))
-    return PlanRefinement(plan, ordered, failure=failure, failed=failed)
+    # the failed instance and those that made its inputs: can any of them still sample?
+    producers = {o: r for r in ordered for o in r.outputs}
+    involved = [failed] + [producers[x] for x in failed.inputs if x in producers]
+    retryable = any(not r.stream.fluents and r.stream.outputs and samplers.key(
+        r.stream.name, tuple(bindings.get(x, x) for x in r.inputs), None)
+        not in samplers.enumerated for r in involved)
+    return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable)
 
 
 def refine_incremental(loaded: LoadedProblem, planner: str = "auto",
@@ -401,6 +408,9 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts, fail_fast, deadline)
     constraints = constraints if constraints is not None else ConstraintSet()
+    base = constraints  # what the caller gave: a restart goes back to it
+    retryable = False  # a failure since the last restart that more samples could undo
+    choice: dict[tuple, int] | None = None  # persistent sample choice, after a restart
     failures: list[RefinementFailure] = []
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
                              "optimistic_results": len(facts.results),
@@ -451,16 +461,32 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                     if relaxed is not None:
                         constraints = relaxed
                         continue
+                if planned.status.json_status == "unsolvable" and retryable and \
+                        constraints is not base:
+                    # the learned blocks leave no plan: one of them may come from unlucky
+                    # samples, so go back to the constraints we started with, as COAST goes
+                    # back to older sets, and sample on from where sampling stopped
+                    # (probabilistic completeness; failures and time still bound the loop)
+                    constraints = base
+                    choice = {} if choice is None else choice
+                    reset = getattr(method, "reset", None)
+                    if reset is not None:
+                        reset()
+                    stats["restarts"] = stats.get("restarts", 0) + 1
+                    retryable = False
+                    continue
                 return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
-            attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts)
+            attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
+                                  choice=choice)
             if attempt.failure is None:
                 stats["preimage"] = attempt.preimage
                 stats["cost"] = attempt.cost
                 return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
                               f"after {len(failures)} refinement failure(s)")
             failures.append(attempt.failure)
+            retryable = retryable or attempt.retryable
             plan, ordered, failed = attempt.symbolic, attempt.ordered, attempt.failed
             step = attempt.failure.step
             symbolic = attempt.failure.state

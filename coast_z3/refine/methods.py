@@ -29,6 +29,11 @@ class Feedback(Protocol):
 
     def revise(self, failures: list, constraints: ConstraintSet) -> ConstraintSet | None: ...
 
+    def reset(self) -> None:
+        """The loop went back to its first constraints: forget the temporary blocks."""
+        self.cache.clear()
+        self.temporary.clear()
+
     def relax(self, reason: str, conflicting: list, constraints: ConstraintSet
               ) -> ConstraintSet | None: ...
 
@@ -91,6 +96,11 @@ class VizCoastMethod:
             raise TypeError(f"the revision hook returned {type(revised).__name__}, not a "
                             "ConstraintSet or None")
         return _strip_temporary(revised)
+
+    def reset(self) -> None:
+        """The loop went back to its first constraints: forget the temporary blocks."""
+        self.cache.clear()
+        self.temporary.clear()
 
     def relax(self, reason: str, conflicting: list, constraints: ConstraintSet
               ) -> ConstraintSet | None:
