@@ -19,10 +19,11 @@ the Z3 planner, a new task per constraint set).
 
 **The loop** (COAST's "improved" algorithm, Vu et al.): a priority queue of constraint sets,
 least-visited first, then the one with more blocks, then the newest. Each iteration takes one,
-plans under it, computes the stream plan and samples it adaptively: sampling goes on, with
-fresh samples of the instances that fed a failed test, until the budget ``search_sample_ratio
-x`` (cumulative planning time) minus the cumulative sampling time is spent, each instance at
-least once. Success returns the plan. Otherwise the set goes back into the queue unchanged
+plans under it, computes the stream plan and samples it with COAST's binding queue
+(best-first over partial bindings: least-sampled instance first, then fewer results to go,
+then newest) until the budget ``search_sample_ratio x`` (cumulative planning time) minus the
+cumulative sampling time is spent, each instance at least once. Success returns the plan.
+Otherwise the set goes back into the queue unchanged
 (more samples later) together with the set plus the new block.
 """
 
@@ -202,7 +203,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             budget = search_sample_ratio * stats["planning_time_s"] - sampling_spent
             t0 = time.perf_counter()
             attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
-                                  budget_s=max(0.0, budget), choice=choice)
+                                  budget_s=max(0.0, budget), choice=choice,
+                                  binding_queue=True)
             sampling_spent += time.perf_counter() - t0
             if attempt.failure is None:
                 stats["preimage"] = attempt.preimage

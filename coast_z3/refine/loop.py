@@ -11,6 +11,7 @@ when=that state)``), and the planner is asked again. Success returns the plan ov
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import time
 from collections.abc import Callable, Iterator
@@ -225,6 +226,72 @@ def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
     return cause if cause is not None else (bindings, failed)
 
 
+def _bind_queue(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
+                samplers: _Samplers, budget_s: float, next_index: dict[tuple, int]
+                ) -> tuple[dict[str, str], StreamResult | None]:
+    """COAST's binding queue: best-first over partial bindings of the stream plan.
+
+    An entry is (bindings so far, the index of the next result to sample). The entry whose
+    next instance has been sampled least goes first, then the one with fewer results to go,
+    then the newest (COAST's ``PrioritizedBindings``). Popping samples that instance once
+    more (``next_index`` per instance, kept across calls: a plan met again gets new samples);
+    an output is pushed one step further, and the entry goes back for another sample while
+    its instance can still produce. It stops at a complete binding, an empty queue, or when
+    ``budget_s`` is spent once every instance of the plan has been tried. Returns the bindings
+    and, on failure, the deepest result that could not be bound."""
+    if not ordered:
+        return {}, None
+    counter = itertools.count()
+    tries: dict[tuple, int] = {}
+    queue: list[tuple] = []
+    deepest: tuple[int, StreamResult] | None = None
+    began = time.perf_counter()
+
+    def key_of(index: int, bindings: dict[str, str]) -> tuple:
+        result = ordered[index]
+        inputs = tuple(bindings.get(x, x) for x in result.inputs)
+        fluents = None
+        if result.stream.fluents:
+            at = states[_first_use(loaded, plan, result, states)]
+            fluents = frozenset(Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
+                                for a in at if a.predicate in result.stream.fluents)
+        return samplers.key(result.stream.name, inputs, fluents)
+
+    def push(index: int, bindings: dict[str, str]) -> None:
+        key = key_of(index, bindings)
+        heapq.heappush(queue, (tries.get(key, 0), len(ordered) - index, -next(counter),
+                               index, bindings))
+
+    push(0, {})
+    while queue:
+        _, _, _, index, bindings = heapq.heappop(queue)
+        result = ordered[index]
+        key = key_of(index, bindings)
+        if tries.get(key, 0) and time.perf_counter() - began > budget_s:
+            break  # out of budget, and this instance has had its chance
+        if samplers.deadline is not None and time.monotonic() > samplers.deadline:
+            break
+        tries[key] = tries.get(key, 0) + 1
+        draw = next_index.get(key, 0) if result.stream.outputs else 0
+        next_index[key] = draw + 1
+        fluents = key[2] if len(key) == 3 else None
+        outputs = samplers.first(result.stream.name, key[1], fluents, draw)
+        if outputs is not None and len(outputs) == len(result.outputs):
+            grown = dict(bindings)
+            for name, value in zip(result.outputs, outputs):
+                grown[name] = loaded.session.intern(value)
+            if index + 1 == len(ordered):
+                return grown, None
+            push(index + 1, grown)
+        elif deepest is None or index >= deepest[0]:
+            deepest = (index, result)
+            samplers.discarded += 1
+        if result.stream.outputs and key not in samplers.enumerated:
+            push(index, bindings)  # this instance may still give something else
+    failed = deepest[1] if deepest is not None else ordered[0]
+    return {}, failed
+
+
 def _states(task, plan) -> list[set[Atom]]:
     """The facts true before each step (and after the last), static ones included."""
     static = set(task.static_atoms)
@@ -343,16 +410,22 @@ def plan_cost(loaded: LoadedProblem, plan: list[Action]) -> float:
 
 def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers,
                 attempts: int, *, budget_s: float | None = None,
-                choice: dict[tuple, int] | None = None) -> PlanRefinement:
+                choice: dict[tuple, int] | None = None,
+                binding_queue: bool = False) -> PlanRefinement:
     """Refine the ground optimistic plan ``actions``: its stream plan, sampled in order;
     on success the plan over real values (re-validated on real facts), otherwise the
     refinement failure (the stream, the step that first relies on it, the state there).
-    ``budget_s`` and ``choice``: see :func:`_bind`."""
+    ``budget_s`` and ``choice``: see :func:`_bind`; ``binding_queue`` samples with COAST's
+    binding queue instead (:func:`_bind_queue`)."""
     plan = [(a.name, a.args) for a in actions]
     states = _states(task, actions)
     ordered = stream_plan(loaded.domain, plan, facts, states, priority=samplers.expected_cost)
-    bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts, budget_s,
-                             choice)
+    if binding_queue:  # COAST: best-first over partial bindings, within the budget
+        bindings, failed = _bind_queue(loaded, plan, states, ordered, samplers,
+                                       budget_s or 0.0, {} if choice is None else choice)
+    else:
+        bindings, failed = _bind(loaded, plan, states, ordered, samplers, attempts, budget_s,
+                                 choice)
     if failed is None:
         _check_refined(loaded, plan, ordered, bindings)
 
