@@ -116,3 +116,28 @@ def test_coast_solves_the_toy_with_both_planners_and_learns_blocks():
         steps = [(a.name, a.args[0]) for a in solution.plan]
         assert steps[-1] == ("place", "red") and ("place", "b1") in steps  # blocker moved
         assert stats["planner"] == method.split("+")[1]
+
+
+def test_binding_queue_finds_bindings_and_reports_the_deepest_failure():
+    from coast_z3.domains import toy
+    from coast_z3.refine.loop import _Samplers, refine_plan
+    from coast_z3.refine.skeleton import ground_skeleton, parse_skeleton
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.benchmark_problem(0))
+    problem, facts = optimistic_problem(loaded)
+    task = ground(loaded.domain, problem)
+
+    def plan_of(text):
+        return ground_skeleton(task, parse_skeleton(text, loaded.domain)).actions
+
+    samplers = _Samplers(loaded, attempts=10)
+    blocked = plan_of("(pick red v0)\n(place red ? goal)")
+    attempt = refine_plan(loaded, task, facts, blocked, samplers, 10, budget_s=0.05,
+                          choice={}, binding_queue=True)
+    assert attempt.failure is not None and attempt.failure.stream == "test-cfree"
+    assert samplers.per_stream["sample-pose"][0] > 1  # it kept sampling within the budget
+    moved = plan_of("(pick b1 v1)\n(place b1 ? table)\n(pick red v0)\n(place red ? goal)")
+    good = refine_plan(loaded, task, facts, moved, samplers, 10, budget_s=0.05, choice={},
+                       binding_queue=True)
+    assert good.failure is None and [a.name for a in good.plan] == ["pick", "place"] * 2
