@@ -32,14 +32,10 @@ RECHECK = 0.005  # radians: finer than the planner's own final check (0.01)
 
 
 def _load(path: Path) -> list[dict]:
-    rows = []
-    if path.exists():
-        for line in path.read_text(encoding="utf-8").splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue  # a line cut by an interruption
-    return rows
+    """The rows already written (a line cut by an interruption is measured again)."""
+    from coast_z3.jsonl import read_jsonl
+
+    return read_jsonl(path, missing_ok=True)
 
 
 def scene(seed: int):

@@ -197,15 +197,10 @@ def _run_child(spec: dict, backend: str, limit: float) -> dict:
 
 
 def _load(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    rows = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue  # a line cut by an interruption: measured again
-    return rows
+    """The rows already written (a line cut by an interruption is measured again)."""
+    from coast_z3.jsonl import read_jsonl
+
+    return read_jsonl(path, missing_ok=True)
 
 
 def _ratio(a: float | None, b: float | None) -> float | None:

@@ -44,14 +44,10 @@ def run_one(n: int, seed: int, method: str, planner: str, max_time: float,
 
 
 def _load(path: Path) -> list[dict]:
-    rows = []
-    if path.exists():
-        for line in path.read_text(encoding="utf-8").splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return rows
+    """The rows already written (a line cut by an interruption is measured again)."""
+    from coast_z3.jsonl import read_jsonl
+
+    return read_jsonl(path, missing_ok=True)
 
 
 def table(rows: list[dict]) -> str:

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..jsonl import read_jsonl
 from .base import Image, Message, Reply, VLMConfig, VLMProvider, with_images
 
 
@@ -97,17 +98,7 @@ class RecordingProvider:
 
 def read_transcript(path: str | os.PathLike) -> list[dict[str, Any]]:
     """The records of a transcript; a torn last line (a run killed mid-write) is skipped."""
-    records = []
-    with open(path, encoding="utf-8") as handle:
-        for line in handle:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return records
+    return read_jsonl(path)
 
 
 def show(path: str | os.PathLike, width: int = 100) -> str:
