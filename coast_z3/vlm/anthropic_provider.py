@@ -23,13 +23,12 @@ from .base import (
     RetryDecision,
     Usage,
     VLMConfig,
-    retry_after,
+    classify_sdk_error,
     with_images,
     with_retries,
 )
 
 DEFAULT_MODEL = "claude-sonnet-4-5"
-_TRANSIENT = {408, 409, 429, 500, 502, 503, 504, 529}
 
 
 class AnthropicProvider:
@@ -110,10 +109,4 @@ class AnthropicProvider:
 def _classify(exc: BaseException) -> RetryDecision:
     import anthropic
 
-    if isinstance(exc, anthropic.APIStatusError):
-        status = exc.status_code
-        return RetryDecision(status in _TRANSIENT or status >= 500, status,
-                             retry_after(getattr(exc.response, "headers", None)))
-    if isinstance(exc, anthropic.APIConnectionError):  # includes timeouts
-        return RetryDecision(True)
-    return RetryDecision(False)
+    return classify_sdk_error(exc, anthropic.APIStatusError, anthropic.APIConnectionError)

@@ -166,6 +166,24 @@ def with_retries(call: Callable[[], T], config: VLMConfig,
             sleep(wait)
 
 
+#: HTTP statuses worth another try: timeout, conflict, rate limit, server errors, overload
+TRANSIENT_STATUSES = frozenset({408, 409, 429, 500, 502, 503, 504, 529})
+
+
+def classify_sdk_error(exc: BaseException, status_error: type, connection_error: type
+                       ) -> RetryDecision:
+    """The retry decision for an SDK exception; both SDKs have a status error (with
+    ``status_code`` and ``response``) and a connection error (timeouts included)."""
+    if isinstance(exc, status_error):
+        status = exc.status_code  # type: ignore[attr-defined]
+        return RetryDecision(status in TRANSIENT_STATUSES or status >= 500, status,
+                             retry_after(getattr(getattr(exc, "response", None), "headers",
+                                                 None)))
+    if isinstance(exc, connection_error):
+        return RetryDecision(True)
+    return RetryDecision(False)
+
+
 def retry_after(headers: Any) -> float | None:
     """Seconds from a ``retry-after`` (or ``retry-after-ms``) header, when present."""
     if headers is None:

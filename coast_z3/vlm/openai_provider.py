@@ -22,14 +22,13 @@ from .base import (
     RetryDecision,
     Usage,
     VLMConfig,
-    retry_after,
+    classify_sdk_error,
     with_images,
     with_retries,
 )
 
 DEFAULT_MODEL = "gpt-4o"
 LOCAL_KEY = "sk-local-no-key"
-_TRANSIENT = {408, 409, 429, 500, 502, 503, 504, 529}
 
 
 class OpenAIProvider:
@@ -117,10 +116,4 @@ class OpenAIProvider:
 def _classify(exc: BaseException) -> RetryDecision:
     import openai
 
-    if isinstance(exc, openai.APIStatusError):
-        status = exc.status_code
-        return RetryDecision(status in _TRANSIENT or status >= 500, status,
-                             retry_after(getattr(exc.response, "headers", None)))
-    if isinstance(exc, openai.APIConnectionError):
-        return RetryDecision(True)
-    return RetryDecision(False)
+    return classify_sdk_error(exc, openai.APIStatusError, openai.APIConnectionError)
