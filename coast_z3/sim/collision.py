@@ -153,10 +153,7 @@ class CollisionChecker:
 
     def path_free(self, path: np.ndarray, resolution: float = 0.02) -> bool:
         """Every configuration along the piecewise-linear ``path`` at joint-space steps of at
-        most ``resolution`` radians is collision-free."""
-        for a, b in zip(path[:-1], path[1:]):
-            steps = max(1, int(np.ceil(np.max(np.abs(b - a)) / resolution)))
-            for t in np.linspace(0.0, 1.0, steps + 1)[1:]:
-                if not self(a + t * (b - a)):
-                    return False
-        return bool(self(path[0])) if len(path) else True
+        most ``resolution`` radians is collision-free (an empty path trivially is)."""
+        from .motion import path_is_free
+
+        return path_is_free(self, path, resolution) if len(path) else True
