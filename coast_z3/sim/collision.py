@@ -23,6 +23,7 @@ from collections.abc import Iterable
 import numpy as np
 import pybullet as pb
 
+from .motion import path_is_free
 from .robot import Robot
 from .world import World
 
@@ -154,6 +155,4 @@ class CollisionChecker:
     def path_free(self, path: np.ndarray, resolution: float = 0.02) -> bool:
         """Every configuration along the piecewise-linear ``path`` at joint-space steps of at
         most ``resolution`` radians is collision-free (an empty path trivially is)."""
-        from .motion import path_is_free
-
         return path_is_free(self, path, resolution) if len(path) else True
