@@ -170,6 +170,21 @@ class _Samplers:
             self.time_s += time.perf_counter() - start
 
 
+def _instance_key(loaded: LoadedProblem, plan, states, result: StreamResult,
+                  bindings: dict[str, str], samplers: _Samplers
+                  ) -> tuple[tuple, tuple[str, ...], frozenset[Atom] | None]:
+    """The sampler key of ``result`` under ``bindings``, with what it is made of: the real
+    inputs and, for a fluent stream, the facts over its fluent predicates in the state where
+    it is used (None otherwise)."""
+    inputs = tuple(bindings.get(x, x) for x in result.inputs)
+    fluents = None
+    if result.stream.fluents:
+        at = states[_first_use(loaded, plan, result, states)]
+        fluents = frozenset(Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
+                            for a in at if a.predicate in result.stream.fluents)
+    return samplers.key(result.stream.name, inputs, fluents), inputs, fluents
+
+
 def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
           samplers: _Samplers, resamples: int, budget_s: float | None = None,
           choice: dict[tuple, int] | None = None
@@ -192,14 +207,8 @@ def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
         used: dict[str, tuple] = {}  # optimistic output -> the sampler key that bound it
         failed = None
         for result in ordered:
-            inputs = tuple(bindings.get(x, x) for x in result.inputs)
-            fluents = None
-            if result.stream.fluents:
-                at = states[_first_use(loaded, plan, result, states)]
-                fluents = frozenset(
-                    Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
-                    for a in at if a.predicate in result.stream.fluents)
-            key = samplers.key(result.stream.name, inputs, fluents)
+            key, inputs, fluents = _instance_key(loaded, plan, states, result, bindings,
+                                                 samplers)
             outputs = samplers.first(result.stream.name, inputs, fluents,
                                      choice.get(key, 0) + result.copy)
             if outputs is None or len(outputs) != len(result.outputs):
@@ -248,14 +257,7 @@ def _bind_queue(loaded: LoadedProblem, plan, states, ordered: list[StreamResult]
     began = time.perf_counter()
 
     def key_of(index: int, bindings: dict[str, str]) -> tuple:
-        result = ordered[index]
-        inputs = tuple(bindings.get(x, x) for x in result.inputs)
-        fluents = None
-        if result.stream.fluents:
-            at = states[_first_use(loaded, plan, result, states)]
-            fluents = frozenset(Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
-                                for a in at if a.predicate in result.stream.fluents)
-        return samplers.key(result.stream.name, inputs, fluents)
+        return _instance_key(loaded, plan, states, ordered[index], bindings, samplers)[0]
 
     def push(index: int, bindings: dict[str, str]) -> None:
         key = key_of(index, bindings)
@@ -266,7 +268,7 @@ def _bind_queue(loaded: LoadedProblem, plan, states, ordered: list[StreamResult]
     while queue:
         _, _, _, index, bindings = heapq.heappop(queue)
         result = ordered[index]
-        key = key_of(index, bindings)
+        key, inputs, fluents = _instance_key(loaded, plan, states, result, bindings, samplers)
         if tries.get(key, 0) and time.perf_counter() - began > budget_s:
             break  # out of budget, and this instance has had its chance
         if samplers.deadline is not None and time.monotonic() > samplers.deadline:
@@ -274,8 +276,7 @@ def _bind_queue(loaded: LoadedProblem, plan, states, ordered: list[StreamResult]
         tries[key] = tries.get(key, 0) + 1
         draw = next_index.get(key, 0) if result.stream.outputs else 0
         next_index[key] = draw + 1
-        fluents = key[2] if len(key) == 3 else None
-        outputs = samplers.first(result.stream.name, key[1], fluents, draw)
+        outputs = samplers.first(result.stream.name, inputs, fluents, draw)
         if outputs is not None and len(outputs) == len(result.outputs):
             grown = dict(bindings)
             for name, value in zip(result.outputs, outputs):
