@@ -55,7 +55,7 @@ from ..pddl.model import (
 )
 from ..planners import create_planner
 from ..streams.problem import LoadedProblem, optimistic_problem
-from .loop import RefinementFailure, RefinementResult, _Samplers, refine_plan
+from .loop import RefinementFailure, RefinementResult, _Samplers, backend_stats, refine_plan
 
 LOG, FAIL = "coast-log-", "coast-fail-"
 Step = tuple[str, tuple[str, ...]]
@@ -165,13 +165,9 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     choice: dict[tuple, int] = {}  # persists: a plan sampled again continues with new samples
 
     def finish(plan, status, reason):
-        stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
-                     stream_errors=samplers.errors, stream_calls=samplers.calls,
-                     streams=samplers.report(),
-                     **({"backend": task_planner.last_backend}
-                        if getattr(task_planner, "last_backend", None) else {}),
-                     samples_discarded=samplers.discarded,
+        stats.update(samplers.summary(), refinement_failures=len(failures),
                      total_time_s=time.perf_counter() - start, queue_left=len(queue))
+        stats.update(backend_stats(task_planner))
         return RefinementResult(plan, status, reason, failures, stats)
 
     def push(blocks: tuple[Block, ...]) -> None:

@@ -101,6 +101,12 @@ class _Samplers:
         rate = successes / draws
         return (rate >= 1.0, rate * seconds / draws)
 
+    def summary(self) -> dict[str, Any]:
+        """What sampling did, for a result's stats (every refinement loop reports this)."""
+        return {"sampling_time_s": self.time_s, "stream_errors": self.errors,
+                "streams": self.report(), "wild_facts": [fact for _, fact in self.wild_facts],
+                "stream_calls": self.calls, "samples_discarded": self.discarded}
+
     def report(self) -> dict[str, dict[str, float]]:
         return {name: {"attempts": d, "successes": k, "time_s": round(t, 6)}
                 for name, (d, k, t) in sorted(self.per_stream.items())}
@@ -183,6 +189,12 @@ def _instance_key(loaded: LoadedProblem, plan, states, result: StreamResult,
         fluents = frozenset(Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
                             for a in at if a.predicate in result.stream.fluents)
     return samplers.key(result.stream.name, inputs, fluents), inputs, fluents
+
+
+def backend_stats(task_planner) -> dict[str, str]:
+    """``{"backend": ...}`` when the planner chose one (``auto``), else nothing."""
+    backend = getattr(task_planner, "last_backend", None)
+    return {} if backend is None else {"backend": backend}
 
 
 def _bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
@@ -491,15 +503,10 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                              "method": method.name, "constraints_learned": 0}
 
     def finish(plan, status, reason):
-        stats.update(refinement_failures=len(failures), sampling_time_s=samplers.time_s,
-                     stream_errors=samplers.errors, streams=samplers.report(),
-                     wild_facts=[fact for _, fact in samplers.wild_facts],
-                     stream_calls=samplers.calls, samples_discarded=samplers.discarded,
+        stats.update(samplers.summary(), refinement_failures=len(failures),
                      total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))
-        backend = getattr(task_planner, "last_backend", None)
-        if backend is not None:  # auto: the backend that planned
-            stats["backend"] = backend
+        stats.update(backend_stats(task_planner))
         for counter in ("revisions", "relaxations", "repairs"):
             if hasattr(method, counter):
                 stats[counter] = getattr(method, counter)
