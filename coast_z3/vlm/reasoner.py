@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -173,16 +173,16 @@ class VisualReasoner:
         if self.talk.by_stage["relax"] >= self.limits.relax_attempts:
             return None
         self._event("no plan", reason=reason, conflicting=[c.get("id") for c in conflicting])
-        if self.fresh_conversations:
-            self.talk.by_stage["relax"] += 1
-            return self._fresh()
-        lines = [f"- {c.get('id')} ({c.get('kind')}, line {c.get('line')}): "
-                 f"{c.get('reason') or 'no reason given'}\n    {_line(self.current_source, c)}"
-                 for c in conflicting]
-        conflicts = "\n".join(lines) or ("(the planner reported no core: the constraints may "
-                                         "be too strong together with the goal)")
-        return self._feedback(render("relax", problem=self.problem, reason=reason,
-                                     conflicts=conflicts), "relax")
+
+        def prompt() -> str:
+            lines = [f"- {c.get('id')} ({c.get('kind')}, line {c.get('line')}): "
+                     f"{c.get('reason') or 'no reason given'}\n"
+                     f"    {_line(self.current_source, c)}" for c in conflicting]
+            conflicts = "\n".join(lines) or ("(the planner reported no core: the constraints "
+                                             "may be too strong together with the goal)")
+            return render("relax", problem=self.problem, reason=reason, conflicts=conflicts)
+
+        return self._feedback(prompt, "relax")
 
     def revise(self, failures: Sequence[Any], constraints: ConstraintSet
                ) -> ConstraintSet | None:
@@ -192,12 +192,10 @@ class VisualReasoner:
             return None
         self._event("refinement failures", count=len(failures),
                     streams=[getattr(f, "stream", "?") for f in failures])
-        if self.fresh_conversations:
-            self.talk.by_stage["revise"] += 1
-            return self._fresh()
-        entries = "\n\n".join(format_failure(i + 1, f) for i, f in enumerate(failures))
-        return self._feedback(render("revise", problem=self.problem, count=len(failures),
-                                     entries=entries), "revise")
+        return self._feedback(lambda: render(
+            "revise", problem=self.problem, count=len(failures),
+            entries="\n\n".join(format_failure(i + 1, f) for i, f in enumerate(failures))),
+            "revise")
 
     def repair(self, error: Exception, constraints: ConstraintSet) -> ConstraintSet | None:
         """The planner raised while applying the constraints: send the error."""
@@ -205,14 +203,17 @@ class VisualReasoner:
         if self.talk.by_stage["repair"] >= self.limits.repairs:
             return None
         self._event("constraints error", error=str(error))
-        if self.fresh_conversations:
-            self.talk.by_stage["repair"] += 1
-            return self._fresh()
-        return self._feedback(render("repair", problem=self.problem, error=str(error)), "repair")
+        return self._feedback(lambda: render("repair", problem=self.problem, error=str(error)),
+                              "repair")
 
-    def _feedback(self, prompt: str, stage: str) -> ConstraintSet | None:
+    def _feedback(self, prompt: Callable[[], str], stage: str) -> ConstraintSet | None:
+        """The feedback turn of ``stage`` in this conversation, or (no-feedback ablation) a new
+        conversation from step 1, where the feedback content is never written."""
+        if self.fresh_conversations:
+            self.talk.by_stage[stage] += 1
+            return self._fresh()
         try:
-            return self._settle(self._ask(prompt, stage), stage)
+            return self._settle(self._ask(prompt(), stage), stage)
         except ProviderError as error:  # mid-run outage: planning goes on without a revision
             self._outage(error)
             return None
