@@ -221,10 +221,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         from .vlm.base import ProviderError
         from .vlm.run import solve_with_vlm
 
-        method = "viz-coast" if args.method == "incremental" else args.method
         if args.method == "incremental":
             raise CoastZ3Error("--provider is for the VLM methods (viz-coast, no-feedback, "
                                "vlm-only), not incremental")
+        method = args.method
         try:
             solution = solve_with_vlm(args.domain, index, method, provider, config,
                                       planner=args.planner, constraints_file=args.constraints,

@@ -36,7 +36,6 @@ from dataclasses import replace
 from typing import Any
 
 from ..constraints.to_pddl import move_to_constants
-from ..errors import ConstraintError
 from ..pddl.ground import ground
 from ..pddl.model import (
     Add,
@@ -129,14 +128,9 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
     return move_to_constants(new_domain, replace(problem, init=tuple(init)), named)
 
 
-class CoastMethod:
-    """The ``coast`` method's bookkeeping: the block a refinement failure teaches."""
-
-    name = "coast"
-
-    @staticmethod
-    def block(failure: RefinementFailure) -> Block:
-        return (tuple(failure.plan), failure.step)
+def _block(failure: RefinementFailure) -> Block:
+    """The prefix block a refinement failure teaches: the plan and the step that failed."""
+    return (tuple(failure.plan), failure.step)
 
 
 def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float = 60.0,
@@ -212,12 +206,10 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             stats["constraints_learned"] += 1
             push(blocks)  # the same set again later: other samples may work
-            new = CoastMethod.block(attempt.failure)
+            new = _block(attempt.failure)
             if new not in blocks:
                 push(blocks + (new,))
         return finish(None, "unsolvable", "every constraint set in COAST's queue is "
                                           "unsolvable")
-    except ConstraintError:
-        raise
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

@@ -389,6 +389,14 @@ def _cost_amounts(action) -> list:
     return found
 
 
+def _object_value(loaded: LoadedProblem, name: str) -> Any:
+    """The value behind an object name (a constant in a cost term), or the name itself."""
+    try:
+        return loaded.session.value(name)
+    except KeyError:
+        return name
+
+
 def _function_value(loaded: LoadedProblem, name: str, values: list) -> float:
     """A stream.pddl ``:function`` on real values; other functions: PDDLStream's unit 1."""
     if name in {f.name for f in loaded.streams.functions}:
@@ -412,8 +420,7 @@ def plan_cost(loaded: LoadedProblem, plan: list[Action]) -> float:
             total += 1.0
         for amount in amounts(action):
             if isinstance(amount, FunctionTerm):
-                values = [binding.get(a, loaded.session.value(a)
-                                      if a in loaded.session.objects() else a)
+                values = [binding[a] if a in binding else _object_value(loaded, a)
                           for a in amount.args]
                 total += _function_value(loaded, amount.name, values)
             else:

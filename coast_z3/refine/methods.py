@@ -29,11 +29,6 @@ class Feedback(Protocol):
 
     def revise(self, failures: list, constraints: ConstraintSet) -> ConstraintSet | None: ...
 
-    def reset(self) -> None:
-        """The loop went back to its first constraints: forget the temporary blocks."""
-        self.cache.clear()
-        self.temporary.clear()
-
     def relax(self, reason: str, conflicting: list, constraints: ConstraintSet
               ) -> ConstraintSet | None: ...
 
@@ -125,8 +120,7 @@ class VizCoastMethod:
 
     def _restart(self, constraints: ConstraintSet) -> ConstraintSet:
         """A new file from the writer replaces the temporary blocks and the cache."""
-        self.cache.clear()
-        self.temporary.clear()
+        self.reset()
         return _strip_temporary(constraints)
 
 
