@@ -4,7 +4,8 @@
 
 For each size, seed and method (``incremental``; ``viz-coast`` with the toy's reference
 constraints file, standing in for a VLM-written one; COAST with the Z3 planner and with Fast
-Downward, the paper's ``coast+z3`` and ``coast+fd``) it records success, refinement failures,
+Downward, the paper's ``coast+z3`` and ``coast+fd``, each in COAST's own timestep encoding and,
+as ``.../flags``, in our prefix-flag encoding) it records success, refinement failures,
 task-planning time, sampling time and total time. Rows are appended to the JSONL file as they
 finish and a rerun with the same ``--out`` skips them (resume). The table gives medians per
 size; the comparison that matters is within a row: refinement failures and planning time of
@@ -21,9 +22,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-METHODS = ("incremental", "viz-coast", "coast+z3", "coast+fd")
+METHODS = ("incremental", "viz-coast", "coast+z3", "coast+fd", "coast+z3/flags",
+           "coast+fd/flags")
 #: methods that fix their own planner (the paper's baseline names)
-FIXED_PLANNER = {"coast+z3": "z3", "coast+fd": "fd"}
+FIXED_PLANNER = {"coast+z3": "z3", "coast+fd": "fd", "coast+z3/flags": "z3",
+                 "coast+fd/flags": "fd"}
 
 
 def run_one(n: int, seed: int, method: str, planner: str, max_time: float,
@@ -31,15 +34,20 @@ def run_one(n: int, seed: int, method: str, planner: str, max_time: float,
     import coast_z3
     from coast_z3.domains import toy
 
-    solution = coast_z3.solve(toy.problem(n, seed), method=method, planner=planner,
+    name, _, encoding = method.partition("/")
+    extra = {"coast_encoding": encoding} if encoding else {}
+    solution = coast_z3.solve(toy.problem(n, seed), method=name, planner=planner,
                               max_time=max_time,
-                              constraints=rules_path if method == "viz-coast" else None)
+                              constraints=rules_path if method == "viz-coast" else None,
+                              **extra)
     s = solution.stats
     return {"blocks": n, "seed": seed, "method": method, "planner": planner,
             "solved": solution.plan is not None, "status": s["status"],
             "refinement_failures": s["refinement_failures"],
             "planning_time_s": s["planning_time_s"], "sampling_time_s": s["sampling_time_s"],
             "total_time_s": s["total_time_s"], "planner_calls": s["planner_calls"],
+            "grounding_time_s": s.get("grounding_time_s"),
+            "coast_encoding": s.get("coast_encoding"),
             "plan_length": len(solution.plan) if solution.plan else None}
 
 

@@ -216,6 +216,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.method in ("no-feedback", "vlm-only") and provider is None:
         raise CoastZ3Error(f"--method {args.method} needs a VLM: --provider anthropic|openai|"
                            "scripted|replay")
+    if args.coast_encoding is not None and not args.method.startswith("coast"):
+        raise CoastZ3Error(f"--coast-encoding is for the coast methods, not {args.method}")
     start = time.perf_counter()
     if provider is not None or args.method in ("no-feedback", "vlm-only"):
         from .vlm.base import ProviderError
@@ -242,7 +244,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
         solution = solve(bundled.problem(index), method=args.method, planner=args.planner,
                          constraints=args.constraints, max_time=args.time_limit or 600.0,
-                         seed=args.seed, feedback_size=args.feedback_size)
+                         seed=args.seed, feedback_size=args.feedback_size,
+                         **({"coast_encoding": args.coast_encoding}
+                            if args.coast_encoding is not None else {}))
     total = time.perf_counter() - start
     s = solution.stats
     stats = {"refinement_failures": s.get("refinement_failures", 0),
@@ -254,7 +258,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
              "constraints_learned": s.get("constraints_learned", 0),
              "method": args.method, "planner": s.get("planner", args.planner),
              "domain": args.domain, "problem": index}
-    for key in ("revisions", "relaxations", "repairs", "vlm"):
+    for key in ("revisions", "relaxations", "repairs", "vlm", "coast_encoding"):
         if key in s:
             stats[key] = s[key]
     if solution.plan is None:
@@ -479,6 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="incremental", choices=METHODS)
     p.add_argument("--feedback-size", type=int, default=5, metavar="K",
                    help="viz-coast: refinement failures cached before the VLM revises")
+    p.add_argument("--coast-encoding", default=None, choices=("timesteps", "flags"),
+                   help="coast: COAST's timestep objects (default) or our prefix flags")
     planning(p)
     vlm(p)
     common(p)

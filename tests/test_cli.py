@@ -206,6 +206,7 @@ def test_solve_json_contract(capsys, tmp_path):
     (["solve", "--domain", "kitchen"], "unknown domain 'kitchen'"),
     (["solve", "--problem", "30"], "problems 0 to 29"),
     (["solve", "--problem", "p.pddl"], "is an index into the toy benchmark set"),
+    (["solve", "--coast-encoding", "flags"], "--coast-encoding is for the coast methods"),
 ])
 def test_solve_bad_input_exit_2(capsys, argv, message):
     assert main(argv) == 2
@@ -261,3 +262,7 @@ def test_solve_with_coast_reports_the_backend(capsys):
     payload = _json(capsys)
     assert payload["stats"]["method"] == "coast" and payload["stats"]["planner"] == "pysat"
     assert payload["stats"]["refinement_failures"] >= 1 and set(payload["stats"]) >= SOLVE_STATS
+    assert payload["stats"]["coast_encoding"] == "timesteps"  # COAST's own, by default
+    assert main(["solve", "--problem", "2", "--method", "coast+z3", "--coast-encoding", "flags",
+                 "--json"]) == 0
+    assert _json(capsys)["stats"]["coast_encoding"] == "flags"

@@ -3,18 +3,24 @@ continuation of the failed prefix."""
 
 from __future__ import annotations
 
+import pytest
+
 from coast_z3.domains import classical
 from coast_z3.pddl import ground, parse_domain, parse_problem
 from coast_z3.pddl.task import GroundTask
 from coast_z3.pddl.writer import domain_to_pddl, problem_to_pddl
-from coast_z3.refine.coast import coast_rewrite
+from coast_z3.refine.coast import ENCODINGS, coast_rewrite, timestep
 
 
-def _applicable_sequence(task: GroundTask, steps) -> bool:
+def _applicable_sequence(task: GroundTask, steps, encoding: str = "flags") -> bool:
+    """Whether ``steps`` (the domain's own actions) apply in order; in the ``timesteps``
+    rewrite step i is the action with the timesteps i, i + 1 appended."""
     index = {(a.name, a.args): a for a in task.actions}
     state = task.initial_state()
-    for step in steps:
-        action = index.get(step)
+    for i, (name, args) in enumerate(steps):
+        if encoding == "timesteps":
+            args = args + (timestep(i), timestep(i + 1))
+        action = index.get((name, args))
         if action is None or not task.applicable(action, state):
             return False
         state = task.apply(action, state)
@@ -27,7 +33,8 @@ def _setup():
     return domain, problem
 
 
-def test_rewrite_parses_and_blocks_the_failed_continuation_only():
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_rewrite_parses_and_blocks_the_failed_continuation_only(encoding):
     domain, problem = _setup()
     task = ground(domain, problem)
     # any two-step prefix that is applicable, and a third step that continues it
@@ -37,33 +44,36 @@ def test_rewrite_parses_and_blocks_the_failed_continuation_only():
     s2 = task.apply(second, s1)
     third = next(a for a in task.actions if task.applicable(a, s2))
     plan = ((first.name, first.args), (second.name, second.args), (third.name, third.args))
-    new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 2)])
+    new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 2)], encoding=encoding)
     # real PDDL: printed, read back, printed the same
     again = parse_domain(domain_to_pddl(new_domain))
     assert domain_to_pddl(again) == domain_to_pddl(new_domain)
     again_problem = parse_problem(problem_to_pddl(new_problem), again)
     rewritten = ground(again, again_problem)
     assert _applicable_sequence(task, plan)
-    assert not _applicable_sequence(rewritten, plan)  # the failed continuation is blocked
-    assert _applicable_sequence(rewritten, plan[:2])  # the prefix itself is still allowed
+    assert not _applicable_sequence(rewritten, plan, encoding)  # the failed continuation is blocked
+    assert _applicable_sequence(rewritten, plan[:2], encoding)  # the prefix itself is still allowed
     # another continuation of the same prefix stays possible
     others = [a for a in task.actions if task.applicable(a, s2) and a is not third]
     for other in others:
-        assert _applicable_sequence(rewritten, plan[:2] + ((other.name, other.args),))
+        assert _applicable_sequence(rewritten, plan[:2] + ((other.name, other.args),),
+                                    encoding)
 
 
-def test_failure_at_the_first_step_goes_into_the_initial_state():
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_failure_at_the_first_step_goes_into_the_initial_state(encoding):
     domain, problem = _setup()
     task = ground(domain, problem)
     first = next(a for a in task.actions if task.applicable(a, task.initial_state()))
     plan = ((first.name, first.args),)
-    new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 0)])
+    new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 0)], encoding=encoding)
     rewritten = ground(new_domain, new_problem)
-    assert not _applicable_sequence(rewritten, plan)
+    assert not _applicable_sequence(rewritten, plan, encoding)
     assert any(str(a).startswith("(coast-fail-") for a in new_problem.init)
 
 
-def test_the_block_holds_only_right_after_the_prefix_at_the_start():
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_the_block_holds_only_right_after_the_prefix_at_the_start(encoding):
     """The prefix is the plan's beginning: the same actions later in a plan are not blocked
     (an earlier version set the flag wherever the prefix's last action occurred)."""
     domain, problem = _setup()
@@ -73,18 +83,19 @@ def test_the_block_holds_only_right_after_the_prefix_at_the_start():
     s1 = task.apply(first, s0)
     second = next(a for a in task.actions if task.applicable(a, s1))
     plan = ((first.name, first.args), (second.name, second.args))
-    rewritten = ground(*coast_rewrite(domain, problem, [(plan, 1)]))
-    assert not _applicable_sequence(rewritten, plan)
+    rewritten = ground(*coast_rewrite(domain, problem, [(plan, 1)], encoding=encoding))
+    assert not _applicable_sequence(rewritten, plan, encoding)
     # undo the first action and do it again: now it is step 2, and the continuation is fine
     undo = next(a for a in task.actions if task.applicable(a, s1)
                 and task.apply(a, s1) == s0)
     later = ((first.name, first.args), (undo.name, undo.args), (first.name, first.args),
              (second.name, second.args))
     assert _applicable_sequence(task, later)
-    assert _applicable_sequence(rewritten, later)
+    assert _applicable_sequence(rewritten, later, encoding)
 
 
-def test_optimistic_arguments_are_wildcards():
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_optimistic_arguments_are_wildcards(encoding):
     from coast_z3.domains import toy
     from coast_z3.streams.problem import load, optimistic_problem
 
@@ -96,10 +107,12 @@ def test_optimistic_arguments_are_wildcards():
     assert len(poses) >= 2 and all(p.startswith("#") for p in poses)
     pick = next(a for a in task.actions if a.name == "pick" and a.args[0] == "red")
     plan = (("pick", pick.args), ("place", ("red", poses[0], "goal")))
-    rewritten = ground(*coast_rewrite(loaded.domain, problem, [(plan, 1)]))
+    rewritten = ground(*coast_rewrite(loaded.domain, problem, [(plan, 1)],
+                                             encoding=encoding))
     for pose in poses:  # every sample of the failed placement is blocked after the prefix
         assert not _applicable_sequence(rewritten, (("pick", pick.args),
-                                                    ("place", ("red", pose, "goal"))))
+                                                    ("place", ("red", pose, "goal"))),
+                                        encoding)
 
 
 def test_coast_solves_the_toy_with_both_planners_and_learns_blocks():
@@ -141,3 +154,106 @@ def test_binding_queue_finds_bindings_and_reports_the_deepest_failure():
     good = refine_plan(loaded, task, facts, moved, samplers, 10, budget_s=0.05, choice={},
                        binding_queue=True)
     assert good.failure is None and [a.name for a in good.plan] == ["pick", "place"] * 2
+
+
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_optimistic_arguments_earlier_in_the_prefix_match_any_sample(encoding):
+    """A wildcard in the prefix (not only in the failed step): the block holds after the
+    prefix with any sample there (timesteps: an existential over the log fact)."""
+    from coast_z3.domains import toy
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.benchmark_problem(0))
+    problem, _ = optimistic_problem(loaded, copies={("sample-pose", ("b1", "table")): 3})
+    task = ground(loaded.domain, problem)
+    poses = sorted({a.args[1] for a in task.actions
+                    if a.name == "place" and a.args[0] == "b1" and a.args[2] == "table"})
+    assert len(poses) >= 2
+    s0 = task.initial_state()
+    pick_b1, pick_red = (next(a.args for a in task.actions if a.name == "pick"
+                              and a.args[0] == b and task.applicable(a, s0))
+                         for b in ("b1", "red"))
+    plan = (("pick", pick_b1), ("place", ("b1", poses[0], "table")), ("pick", pick_red))
+    rewritten = ground(*coast_rewrite(loaded.domain, problem, [(plan, 2)], encoding=encoding))
+    for pose in poses:
+        steps = (("pick", pick_b1), ("place", ("b1", pose, "table")), ("pick", pick_red))
+        assert _applicable_sequence(task, steps)
+        assert _applicable_sequence(rewritten, steps[:2], encoding)
+        assert not _applicable_sequence(rewritten, steps, encoding)
+    # the same last step after another prefix is allowed
+    assert _applicable_sequence(rewritten, (("pick", pick_red),), encoding)
+
+
+def test_timestep_rewrite_is_coasts_mechanism():
+    """Timestep objects, log and fail predicates, the conditional effect on the action
+    before the failed one; the plan length is bounded by the timesteps."""
+    domain, problem = _setup()
+    task = ground(domain, problem)
+    s0 = task.initial_state()
+    first = next(a for a in task.actions if task.applicable(a, s0))
+    s1 = task.apply(first, s0)
+    second = next(a for a in task.actions if task.applicable(a, s1))
+    plan = ((first.name, first.args), (second.name, second.args))
+    new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 1)], timesteps=3)
+    assert [c.name for c in new_domain.constants][:4] == [timestep(i) for i in range(4)]
+    names = {p.name for p in new_domain.predicates}
+    assert {"coast-at", "coast-next", f"coast-log-{first.name}",
+            f"coast-fail-{second.name}"} <= names
+    text = domain_to_pddl(new_domain)
+    assert f"(coast-fail-{second.name} {' '.join(second.args)} coast-t1 coast-t2)" in text
+    # three timesteps: three actions at most
+    rewritten = ground(new_domain, new_problem)
+    undo = next(a for a in task.actions if task.applicable(a, s1) and task.apply(a, s1) == s0)
+    loop = ((first.name, first.args), (undo.name, undo.args), (first.name, first.args))
+    assert _applicable_sequence(rewritten, loop, "timesteps")
+    assert not _applicable_sequence(rewritten, loop + ((undo.name, undo.args),), "timesteps")
+    with pytest.raises(ValueError, match="cannot hold a block"):
+        coast_rewrite(domain, problem, [(plan, 1)], timesteps=1)
+    with pytest.raises(ValueError, match="unknown COAST encoding"):
+        coast_rewrite(domain, problem, [(plan, 1)], encoding="time")
+
+
+def test_timesteps_grow_when_the_plan_needs_more_and_never_reach_the_plan():
+    import coast_z3
+    from coast_z3.domains import toy
+    from coast_z3.refine.coast import refine_coast
+    from coast_z3.streams.problem import load
+
+    loaded = load(toy.benchmark_problem(2))
+    result = refine_coast(loaded, "z3", max_time=60, timesteps=2)
+    assert result.status == "solved", result.reason
+    assert result.stats["timestep_growths"] >= 1  # 2 timesteps hold no 4-step plan
+    assert result.stats["coast_encoding"] == "timesteps"
+    arity = {a.name: len(a.parameters) for a in loaded.domain.actions}
+    assert all(len(step.args) == arity[step.name] for step in result.plan)
+    with pytest.raises(ValueError, match="unknown COAST encoding"):
+        refine_coast(loaded, "z3", encoding="clock")
+    with pytest.raises(ValueError, match="belongs to method='coast'"):
+        coast_z3.solve(toy.benchmark_problem(0), method="incremental", coast_encoding="flags")
+
+
+def test_the_flags_encoding_solves_through_solve():
+    import coast_z3
+    from coast_z3.domains import toy
+
+    solution = coast_z3.solve(toy.benchmark_problem(2), method="coast+z3", max_time=60,
+                              coast_encoding="flags")
+    assert solution.plan is not None, solution.stats["reason"]
+    assert solution.stats["coast_encoding"] == "flags"
+    assert "timestep_growths" not in solution.stats
+
+
+def test_grounding_does_not_retest_what_cannot_have_changed():
+    """A timestep rewrite needs one relaxation round per timestep; the grounder looks at a
+    schema again only when a predicate it reads got new atoms (it re-tested every rejected
+    binding in every round before: 16641 candidates for 304 actions here)."""
+    from coast_z3.domains import toy
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.benchmark_problem(5))
+    problem, _ = optimistic_problem(loaded)
+    base = ground(loaded.domain, problem)
+    task = ground(*coast_rewrite(loaded.domain, problem, [], timesteps=16))
+    assert len(task.actions) == 16 * len(base.actions)
+    assert task.stats.relaxation_rounds == 17
+    assert task.stats.candidate_actions < 10 * len(task.actions)

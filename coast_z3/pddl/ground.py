@@ -154,6 +154,7 @@ class _EffectEntry:
     condition: Condition  # NNF
     atom: Atom
     add: bool
+    depends: frozenset[str] = frozenset()  # as _Schema.depends, for the condition
 
 
 def _flatten_effect(effect: Effect, variables: tuple[TypedName, ...], conditions: tuple,
@@ -163,7 +164,9 @@ def _flatten_effect(effect: Effect, variables: tuple[TypedName, ...], conditions
             _flatten_effect(part, variables, conditions, out, costs)
     elif isinstance(effect, (Add, Delete)):
         cond: Condition = to_nnf(And(conditions)) if conditions else Truth()
-        out.append(_EffectEntry(variables, cond, effect.atom, isinstance(effect, Add)))
+        depends = frozenset(p for p, positive in _atoms_with_polarity(cond) if positive)
+        out.append(_EffectEntry(variables, cond, effect.atom, isinstance(effect, Add),
+                                depends))
     elif isinstance(effect, When):
         _flatten_effect(effect.effect, variables, conditions + (effect.condition,), out, costs)
     elif isinstance(effect, ForAllEffect):
@@ -188,6 +191,9 @@ class _Schema:
     effects: tuple[_EffectEntry, ...] = ()
     costs: tuple = ()
     is_axiom: bool = False
+    # predicates of the precondition's positive atoms: nothing else can change its relaxed
+    # truth or its bindings, so a round that reached none of them needs no new look
+    depends: frozenset[str] = frozenset()
 
 
 def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Atom, ...]:
@@ -217,7 +223,9 @@ def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Con
     costs: list = []
     if effect is not None:
         _flatten_effect(effect, (), (), entries, costs)
-    return _Schema(name, parameters, nnf, join, free, tuple(entries), tuple(costs), is_axiom)
+    depends = frozenset(p for p, positive in _atoms_with_polarity(nnf) if positive)
+    return _Schema(name, parameters, nnf, join, free, tuple(entries), tuple(costs), is_axiom,
+                   depends)
 
 
 # --------------------------------------------------------------------------- the grounder
@@ -457,15 +465,22 @@ class _Grounder:
     # pass 2: relaxed reachability -----------------------------------------------------------
     def relax(self) -> tuple[dict[int, dict[tuple[str, ...], dict[str, str]]], int, int]:
         accepted: dict[int, dict[tuple[str, ...], dict[str, str]]] = defaultdict(dict)
-        pending: list[tuple[_EffectEntry, dict[str, str]]] = []
+        pending: list[tuple[_EffectEntry, dict[str, str]]] = []  # from earlier rounds
+        added: list[tuple[_EffectEntry, dict[str, str]]] = []  # this round's
         rounds = 0
         candidates = 0
         changed = True
+        # semi-naive in the coarse: a schema is looked at again only when a predicate its
+        # precondition reads got new atoms in the last round (a timestep rewrite needs one
+        # round per timestep; re-testing every rejected binding each round cost 30x here)
+        fresh: set[str] | None = None
         while changed:
             changed = False
             rounds += 1
             new_atoms: list[Key] = []
             for index, schema in enumerate(self.schemas):
+                if fresh is not None and schema.depends.isdisjoint(fresh):
+                    continue
                 done = accepted[index]
                 for binding in self.bindings(schema):
                     args = tuple(binding[p.name] for p in schema.parameters)
@@ -480,9 +495,12 @@ class _Grounder:
                         continue
                     for entry in schema.effects:
                         if entry.add:
-                            pending.append((entry, binding))
+                            added.append((entry, binding))
             still_pending: list[tuple[_EffectEntry, dict[str, str]]] = []
-            for entry, binding in pending:
+            for n, (entry, binding) in enumerate(itertools.chain(pending, added)):
+                if n < len(pending) and fresh is not None and entry.depends.isdisjoint(fresh):
+                    still_pending.append((entry, binding))  # nothing it reads is new
+                    continue
                 fired_all = True
                 for inner in self._quantified(entry.variables, binding):
                     if self.holds(entry.condition, inner):
@@ -492,11 +510,13 @@ class _Grounder:
                         fired_all = False
                 if not fired_all:
                     still_pending.append((entry, binding))
-            pending = still_pending
+            pending, added = still_pending, []
+            fresh = set()
             for key in new_atoms:
                 if key not in self.reached:
                     self.reached.add(key)
                     self.by_predicate[key[0]].append(key[1])
+                    fresh.add(key[0])
                     changed = True
         return accepted, rounds, candidates
 

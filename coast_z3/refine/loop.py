@@ -494,9 +494,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     first plan on."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
-    copies: dict[tuple[str, tuple[str, ...]], int] = {}
-    names: dict = {}
-    problem, facts = optimistic_problem(loaded, max_level, copies, names)
+    problem, facts = optimistic_problem(loaded, max_level)
     task = ground(loaded.domain, problem)
     task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts, fail_fast, deadline)
@@ -524,11 +522,6 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             if time.monotonic() > deadline:
                 return finish(None, "timeout", f"time limit of {max_time} s reached")
             t0 = time.perf_counter()
-            rewrite = getattr(method, "rewrite", None)
-            if rewrite is not None:  # COAST: a rewritten domain, ground afresh every time,
-                # with fresh optimistic samples for the instances that failed
-                problem, facts = optimistic_problem(loaded, max_level, copies, names)
-                task = ground(*rewrite(loaded.domain, problem))
             try:
                 planned = task_planner.solve(task, constraints, deadline=deadline)
             except ConstraintError as error:  # the constraints do not apply to this task
@@ -575,7 +568,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                               f"after {len(failures)} refinement failure(s)")
             failures.append(attempt.failure)
             retryable = retryable or attempt.retryable
-            plan, ordered, failed = attempt.symbolic, attempt.ordered, attempt.failed
+            plan = attempt.symbolic
             step = attempt.failure.step
             symbolic = attempt.failure.state
             if len(failures) >= max_failures:
@@ -586,12 +579,6 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             c.forbid(c.action(name, *args), when=c.all_of(*state_facts),
                      reason=failures[-1].reason, id=f"block-{len(failures)}")
             constraints = method.learn(failures[-1], c.build().constraints[0], constraints)
-            # the next plan may use a fresh optimistic sample of each instance involved
-            involved = [failed] + [r for r in ordered if set(r.outputs) & set(failed.inputs)]
-            for r in involved:
-                if r.stream.outputs:
-                    key = (r.stream.name, r.inputs)
-                    copies[key] = max(copies.get(key, 1), r.copy + 2)
             stats["constraints_learned"] += 1
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

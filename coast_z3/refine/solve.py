@@ -53,7 +53,7 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
           constraints: str | os.PathLike | ConstraintSet | None = None,
           max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
           feedback_size: int = 5, revise: Any = None, feedback: Any = None,
-          **pddlstream_kwargs: Any) -> Solution:
+          coast_encoding: str = "timesteps", **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
 
     ``method`` is ``incremental``, ``viz-coast``, ``coast`` (COAST's loop and prefix blocks,
@@ -62,7 +62,11 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
 
     ``method="viz-coast"`` takes ``feedback`` (the VLM side: an object with ``revise``,
     ``relax`` and ``repair``, e.g. :class:`coast_z3.vlm.VisualReasoner`) or a bare ``revise``
-    hook; ``feedback_size`` is the paper's K."""
+    hook; ``feedback_size`` is the paper's K.
+
+    ``coast_encoding`` (method ``coast`` only): ``timesteps``, COAST's own auxiliary PDDL
+    (timestep objects, log and fail predicates), or ``flags``, our prefix flags (no bound on
+    the plan length; see docs/architecture.md)."""
     if method in COMBINATIONS:
         method, planner = COMBINATIONS[method]
     if method not in METHODS:
@@ -87,6 +91,8 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
         rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     if method != "viz-coast" and (feedback is not None or revise is not None):
         raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
+    if method != "coast" and coast_encoding != "timesteps":
+        raise ValueError(f"coast_encoding= belongs to method='coast', not {method!r}")
     if method == "coast":
         if rules is not None and len(rules):
             raise ValueError("method='coast' learns its own prefix blocks; it takes no "
@@ -95,7 +101,8 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
         stats["ignored_options"] = [o for o in stats["ignored_options"]
                                     if o != "search_sample_ratio"]
         result = refine_coast(loaded, name, max_time=max_time,
-                              max_failures=max_refinement_failures, search_sample_ratio=ratio)
+                              max_failures=max_refinement_failures, search_sample_ratio=ratio,
+                              encoding=coast_encoding)
     else:
         chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
                   else IncrementalMethod())
