@@ -26,9 +26,9 @@ from coast_z3.planners.sat.encoding import _Vars
 BACKENDS = [("z3", "seq"), ("z3", "exists"), ("pysat", "seq"), ("pysat", "exists")]
 
 
-def shelf(blocks=5, seed=0):
+def shelf(blocks=5, seed=0, boxed=True):
     domain = parse_domain(classical.domain_text("shelf"), "shelf.pddl")
-    problem = parse_problem(classical.shelf(blocks, seed), domain, "shelf-p.pddl")
+    problem = parse_problem(classical.shelf(blocks, seed, boxed=boxed), domain, "shelf-p.pddl")
     return domain, problem
 
 
@@ -249,7 +249,8 @@ def test_live_planner_adds_and_removes_constraints(solver):
     # horizons proven unsatisfiable under a subset of the constraints are not asked again
     assert second.stats["solver_calls"] < first.stats["solver_calls"]
     third = planner.solve(task, cs)
-    assert third.stats["constraints_removed"] == 1 and len(third.plan) == len(first.plan)
+    assert third.stats["constraints_removed"] == 1 and third.status is PlanStatus.SOLVED
+    assert violations(cs, task, third.plan) == []
     fourth = planner.solve(task, None)
     assert fourth.stats["constraints"] == 0 and violations(cs, task, fourth.plan)
 
@@ -350,3 +351,26 @@ def test_a_changed_constraint_under_the_same_id_is_a_new_constraint(solver):
     result = planner.solve(task, c.build())
     assert result.status is PlanStatus.SOLVED and result.stats["constraints_removed"] == 1
     assert violations(c.build(), task, result.plan) == []
+
+
+@pytest.mark.parametrize("solver", ["z3", "pysat"])
+def test_constraints_of_the_first_call_are_lazy(solver):
+    """Known before the first solve, a constraint's clauses wait until a plan breaks it: on
+    the open shelf the corridor rule never binds (no clause, the same plan as without); on
+    the boxed shelf the first plan breaks it, it is emitted and the plan keeps it."""
+    domain, problem = shelf(6, seed=0, boxed=False)
+    task = ground(domain, problem)
+    cs = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+    free = create_planner(solver).solve(task, cs)
+    plain = create_planner(solver).solve(task, None)
+    assert free.stats["constraints_emitted"] == 0 and free.stats["lazy_activations"] == 0
+    assert free.stats["clauses"] == plain.stats["clauses"]
+    assert [(a.name, a.args) for a in free.plan] == [(a.name, a.args) for a in plain.plan]
+    domain, problem = shelf(6, seed=0)
+    task = ground(domain, problem)
+    cs = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+    assert violations(cs, task, create_planner(solver).solve(task, None).plan)
+    bound = create_planner(solver).solve(task, cs)
+    assert bound.status is PlanStatus.SOLVED and violations(cs, task, bound.plan) == []
+    assert bound.stats["lazy_activations"] >= 1
+    assert bound.stats["constraints_emitted"] == bound.stats["lazy_activations"]

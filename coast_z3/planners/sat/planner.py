@@ -50,13 +50,22 @@ def horizons(schedule: str, max_horizon: int, rate: float = 1.4, start: int = 1)
 
 
 class _Active:
-    """A constraint switched on in a session: its tracking literal and clause emitter."""
+    """A constraint switched on in a session: its tracking literal and clause emitter.
+    ``emitted`` is False for a *lazy* constraint whose clauses are not in the solver yet."""
 
     def __init__(self, constraint: Constraint | Z3Callback, track: int,
-                 emitter: ConstraintEmitter | None) -> None:
+                 emitter: ConstraintEmitter | None, emitted: bool = True) -> None:
         self.constraint = constraint
         self.track = track
         self.emitter = emitter
+        self.emitted = emitted
+        self._checker: PlanChecker | None = None
+
+    def checker(self, task: GroundTask) -> PlanChecker:
+        if self._checker is None:
+            assert self.emitter is not None
+            self._checker = PlanChecker(task, [self.emitter.c])
+        return self._checker
 
 
 class SatSession:
@@ -83,6 +92,9 @@ class SatSession:
         self._track_ids: dict[int, str] = {}
         self.source: str | None = None
         self._grounder: ConstraintGrounder | None = None
+        self.solved = False  # any solve yet: constraints known before the first are lazy
+        self.activations = 0  # lazy constraints a plan broke, emitted then
+        self._plans: dict[int, list[int]] = {}  # horizon -> plan of its last satisfiable call
         t0 = time.perf_counter()
         self._add(self.encoding.initial())
         self.encode_s += time.perf_counter() - t0
@@ -112,11 +124,17 @@ class SatSession:
         added = 0
         for cid, c in wanted.items():
             if cid not in self.active:
-                self.add(c)
+                self.add(c, lazy=not self.solved)
                 added += 1
         return added, len(removed)
 
-    def add(self, constraint: Constraint | Z3Callback) -> None:
+    def add(self, constraint: Constraint | Z3Callback, lazy: bool = False) -> None:
+        """Switch ``constraint`` on. ``lazy``: ground it now but emit its clauses only when a
+        plan breaks it (:meth:`solve` checks every plan against the lazy ones). Why: a
+        constraints file mostly forbids what the planner would not do anyway (the corridor
+        rule on an open shelf), and its clauses then only slow the solver down; a learned
+        block, added after the plan that broke it, is emitted at once (``sync`` makes the
+        constraints known before the first solve lazy, later ones eager)."""
         if constraint.id in self.active:
             raise ValueError(f"constraint {constraint.id!r} is already active")
         t0 = time.perf_counter()
@@ -135,14 +153,32 @@ class SatSession:
             if self._grounder is None or self._grounder.source != self.source:
                 self._grounder = ConstraintGrounder(self.task, self.source)
             emitter = ConstraintEmitter(self.helper, self._grounder.ground(constraint), track)
-            for t in range(self.encoding.horizon + 1):
-                emitter.state(t, clauses)
-                if t < self.encoding.horizon:
-                    emitter.transition(t, clauses)
-            self.active[constraint.id] = _Active(constraint, track, emitter)
-            self._add(clauses)
+            self.active[constraint.id] = _Active(constraint, track, emitter, emitted=not lazy)
+            if not lazy:
+                self._emit(emitter)
         self._track_ids[track] = constraint.id
         self.encode_s += time.perf_counter() - t0
+
+    def _emit(self, emitter: ConstraintEmitter) -> None:
+        """A declarative constraint's clauses for every step encoded so far."""
+        clauses: list[list[int]] = []
+        for t in range(self.encoding.horizon + 1):
+            emitter.state(t, clauses)
+            if t < self.encoding.horizon:
+                emitter.transition(t, clauses)
+        self._add(clauses)
+
+    def _broken(self, horizon: int) -> list[_Active]:
+        """The lazy constraints that the plan found at ``horizon`` breaks (checked on its
+        linearisation, in every intermediate state: that is the plan returned)."""
+        lazy = [act for act in self.active.values() if not act.emitted]
+        if not lazy:
+            return []
+        plan = self.plan(horizon)
+        states = [self.task.initial_state()]
+        for a in plan:
+            states.append(self.task.apply(self.task.actions[a], states[-1]))
+        return [act for act in lazy if not act.checker(self.task).ok(plan, states)]
 
     def remove(self, constraint_id: str) -> None:
         act = self.active.pop(constraint_id)
@@ -171,7 +207,7 @@ class SatSession:
             clauses = self.encoding.extend()
             t = self.encoding.horizon - 1
             for act in self.active.values():
-                if act.emitter is not None:
+                if act.emitter is not None and act.emitted:
                     act.emitter.transition(t, clauses)
                     act.emitter.state(t + 1, clauses)
             self._add(clauses)
@@ -197,15 +233,31 @@ class SatSession:
 
     def solve(self, horizon: int, deadline: float | None,
               conflicts: int | None = None) -> bool | None:
+        """Is there a plan of ``horizon`` steps under the active constraints? A plan that
+        breaks a lazy constraint emits that constraint and asks again (at most once per
+        lazy constraint), so True means a plan that keeps them all."""
+        self.solved = True
         self.extend_to(horizon)
         goal = self.goal(horizon)
-        tracks = [act.track for act in self.active.values()]
-        answer = self.solver.solve([goal, *tracks], deadline, conflicts)
-        if answer is False:
-            failed = set(self.solver.failed_assumptions())
-            core = frozenset(v for v in failed if v in self._track_ids)
-            self._unsat.setdefault(horizon, []).append(core)
-        return answer
+        while True:
+            tracks = [act.track for act in self.active.values() if act.emitted]
+            answer = self.solver.solve([goal, *tracks], deadline, conflicts)
+            self._plans.pop(horizon, None)
+            if answer is False:
+                failed = set(self.solver.failed_assumptions())
+                core = frozenset(v for v in failed if v in self._track_ids)
+                self._unsat.setdefault(horizon, []).append(core)
+            if not answer:
+                return answer
+            broken = self._broken(horizon)
+            if not broken:
+                return True
+            t0 = time.perf_counter()
+            for act in broken:
+                act.emitted = True
+                self._emit(act.emitter)  # type: ignore[arg-type]
+                self.activations += 1
+            self.encode_s += time.perf_counter() - t0
 
     def last_core(self, horizon: int) -> list[str]:
         tracks = self._active_tracks()
@@ -231,8 +283,12 @@ class SatSession:
         return index
 
     def plan(self, horizon: int) -> list[int]:
-        true = self.solver.true_among(self.encoding.action_variables(horizon))
-        return self.encoding.decode(true, horizon)
+        """The linearised plan of the last satisfiable call at ``horizon``."""
+        plan = self._plans.get(horizon)
+        if plan is None:
+            true = self.solver.true_among(self.encoding.action_variables(horizon))
+            plan = self._plans[horizon] = self.encoding.decode(true, horizon)
+        return plan
 
 
 def _same(a: Constraint | Z3Callback, b: Constraint | Z3Callback) -> bool:
@@ -333,6 +389,7 @@ class SatPlanner:
                                  "invariant_time_s": 0.0 if reused else session.invariant_time_s,
                                  "reused_session": reused, "constraints": len(session.active),
                                  "constraints_added": added, "constraints_removed": removed}
+        activations_before = session.activations
         if session.unreachable:
             return PlanResult(PlanStatus.UNSOLVABLE, reason="the goal is unreachable even when "
                               "delete effects are ignored (relaxed reachability)", stats=stats)
@@ -340,7 +397,9 @@ class SatPlanner:
         search = self._interleaved if self.schedule == "interleaved" else self._in_order
         outcome, horizon, calls = search(session, deadline)
         solve_s = time.perf_counter() - t0
-        stats.update(variables=session.encoding.vars.count, solver_calls=calls)
+        stats.update(variables=session.encoding.vars.count, solver_calls=calls,
+                     constraints_emitted=sum(a.emitted for a in session.active.values()),
+                     lazy_activations=session.activations - activations_before)
         if outcome == "sat":
             t0 = time.perf_counter()
             found = session.plan(horizon)
