@@ -33,6 +33,15 @@ def _setup():
     return domain, problem
 
 
+def _two_steps(task: GroundTask):
+    """The first applicable action, the state after it, and an action applicable there."""
+    s0 = task.initial_state()
+    first = next(a for a in task.actions if task.applicable(a, s0))
+    s1 = task.apply(first, s0)
+    second = next(a for a in task.actions if task.applicable(a, s1))
+    return first, s1, second
+
+
 @pytest.mark.parametrize("encoding", ENCODINGS)
 def test_rewrite_parses_and_blocks_the_failed_continuation_only(encoding):
     domain, problem = _setup()
@@ -79,9 +88,7 @@ def test_the_block_holds_only_right_after_the_prefix_at_the_start(encoding):
     domain, problem = _setup()
     task = ground(domain, problem)
     s0 = task.initial_state()
-    first = next(a for a in task.actions if task.applicable(a, s0))
-    s1 = task.apply(first, s0)
-    second = next(a for a in task.actions if task.applicable(a, s1))
+    first, s1, second = _two_steps(task)
     plan = ((first.name, first.args), (second.name, second.args))
     rewritten = ground(*coast_rewrite(domain, problem, [(plan, 1)], encoding=encoding))
     assert not _applicable_sequence(rewritten, plan, encoding)
@@ -190,9 +197,7 @@ def test_timestep_rewrite_is_coasts_mechanism():
     domain, problem = _setup()
     task = ground(domain, problem)
     s0 = task.initial_state()
-    first = next(a for a in task.actions if task.applicable(a, s0))
-    s1 = task.apply(first, s0)
-    second = next(a for a in task.actions if task.applicable(a, s1))
+    first, s1, second = _two_steps(task)
     plan = ((first.name, first.args), (second.name, second.args))
     new_domain, new_problem = coast_rewrite(domain, problem, [(plan, 1)], timesteps=3)
     assert [c.name for c in new_domain.constants][:4] == [timestep(i) for i in range(4)]
@@ -257,3 +262,18 @@ def test_grounding_does_not_retest_what_cannot_have_changed():
     assert len(task.actions) == 16 * len(base.actions)
     assert task.stats.relaxation_rounds == 17
     assert task.stats.candidate_actions < 10 * len(task.actions)
+
+
+def test_coast_with_fast_downward_grounds_only_the_optimistic_task(monkeypatch):
+    """Fast Downward grounds for itself: the rewritten sets go to it lifted (grounding them
+    in Python too, only to read the plan back, was 40 % of coast+fd's time)."""
+    from coast_z3.domains import toy
+    from coast_z3.refine import coast
+    from coast_z3.streams.problem import load
+
+    calls = []
+    real_ground = coast.ground
+    monkeypatch.setattr(coast, "ground", lambda *a: calls.append(a) or real_ground(*a))
+    result = coast.refine_coast(load(toy.benchmark_problem(2)), "fd", max_time=60)
+    assert result.status == "solved", result.reason
+    assert result.stats["planner_calls"] >= 2 and len(calls) == 1

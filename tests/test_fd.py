@@ -112,3 +112,19 @@ def test_options_are_checked():
     domain, problem = shelf(5, 0)
     result = create_planner("fd", bound=2).solve(ground(domain, problem))
     assert result.status is PlanStatus.UNSOLVABLE_WITHIN_HORIZON  # the cost bound prunes all
+
+
+def test_solve_lifted_reads_the_plan_without_a_ground_task():
+    from coast_z3.domains import classical
+    from coast_z3.pddl import ground, parse_domain, parse_problem
+    from coast_z3.pddl.validate import validate_plan
+    from coast_z3.planners.fd import FastDownwardPlanner
+
+    domain = parse_domain(classical.domain_text("blocksworld"))
+    problem = parse_problem(classical.blocksworld(4, seed=1), domain)
+    lifted = FastDownwardPlanner().solve_lifted(domain, problem)
+    assert lifted.status.solved and lifted.steps
+    assert all(isinstance(name, str) and isinstance(args, tuple) for name, args in lifted.steps)
+    same = FastDownwardPlanner().solve(ground(domain, problem))
+    assert [(a.name, a.args) for a in same.plan] == list(lifted.steps)
+    assert validate_plan(domain, problem, list(lifted.steps)).valid

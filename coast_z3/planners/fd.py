@@ -21,11 +21,14 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import PlannerError
-from ..pddl.task import GroundAction, GroundTask
+from ..pddl.model import Domain, Problem
+from ..pddl.task import GroundTask
 from .base import PlanResult, PlanStatus
 
 #: COAST's search: eager weighted A* (w = 2) with FF, preferred operators, PLUSONE costs.
@@ -110,18 +113,40 @@ class FastDownwardPlanner:
               deadline: float | None = None, seed: int = 0) -> PlanResult:
         del seed  # both configurations are deterministic
         from ..constraints.to_pddl import compile_to_pddl
-        from ..pddl.writer import domain_to_pddl, problem_to_pddl
 
         if task.domain is None or task.problem is None:
             raise PlannerError("the Fast Downward backend needs the lifted domain and problem "
                                "the task was ground from (use coast_z3.pddl.ground)")
-        start = time.perf_counter()
         domain, problem = task.domain, task.problem
         if constraints is not None and len(constraints):
             domain, problem = compile_to_pddl(constraints, domain, problem)
+        lifted = self.solve_lifted(domain, problem, deadline=deadline)
+        if lifted.steps is None:
+            return PlanResult(lifted.status, reason=lifted.reason, stats=lifted.stats)
+        index = {(a.name, a.args): a for a in task.actions}
+        plan = []
+        for name, args in lifted.steps:
+            action = index.get((name, args))
+            if action is None:
+                raise PlannerError(f"Fast Downward's plan uses ({name} {' '.join(args)}), "
+                                   "which is not an action of the ground task")
+            plan.append(action)
+        cost = sum(a.cost for a in plan) if task.uses_costs else float(len(plan))
+        return PlanResult(PlanStatus.SOLVED, tuple(plan), cost, reason=lifted.reason,
+                          stats=lifted.stats)
+
+    def solve_lifted(self, domain: Domain, problem: Problem, *,
+                     deadline: float | None = None) -> LiftedPlan:
+        """Fast Downward on a lifted domain and problem, no ground task needed: the plan as
+        (name, args) steps. Why: Fast Downward grounds for itself, so a caller that plans a
+        new domain each time (COAST's rewrite) need not ground it in Python only to read the
+        plan back (that was 40 % of coast+fd's time)."""
+        from ..pddl.writer import domain_to_pddl, problem_to_pddl
+
+        start = time.perf_counter()
         remaining = None if deadline is None else deadline - time.monotonic()
         if remaining is not None and remaining <= 0:
-            return PlanResult(PlanStatus.TIMEOUT, reason="time limit reached before the call")
+            return LiftedPlan(PlanStatus.TIMEOUT, None, "time limit reached before the call")
         with tempfile.TemporaryDirectory(prefix="coast-z3-fd-") as tmp:
             folder = Path(tmp)
             (folder / "domain.pddl").write_text(domain_to_pddl(domain), encoding="utf-8")
@@ -131,30 +156,38 @@ class FastDownwardPlanner:
             stats: dict[str, Any] = {"config": self.config, "returncode": returncode,
                                      "search_time_s": wall, **_output_stats(output)}
             if timed_out:
-                return PlanResult(PlanStatus.TIMEOUT, reason="time limit reached (Fast "
-                                  "Downward killed)", stats=stats)
+                return LiftedPlan(PlanStatus.TIMEOUT, None, "time limit reached (Fast "
+                                  "Downward killed)", stats)
             if returncode in _SOLVED:
                 plan_text = _plan_file(folder)
                 if plan_text is None:
-                    return PlanResult(PlanStatus.ERROR, reason="Fast Downward reported success "
-                                      "but wrote no plan", stats=stats)
-                plan = _map_plan(task, plan_text)
-                cost = sum(a.cost for a in plan) if task.uses_costs else float(len(plan))
-                return PlanResult(PlanStatus.SOLVED, plan, cost,
-                                  reason=f"plan of {len(plan)} action(s)", stats=stats)
+                    return LiftedPlan(PlanStatus.ERROR, None, "Fast Downward reported success "
+                                      "but wrote no plan", stats)
+                steps = _parse_plan(plan_text)
+                return LiftedPlan(PlanStatus.SOLVED, steps, f"plan of {len(steps)} action(s)",
+                                  stats)
         if returncode in _UNSOLVABLE:
-            return PlanResult(PlanStatus.UNSOLVABLE, reason="Fast Downward proved the task "
-                              "unsolvable", stats=stats)
+            return LiftedPlan(PlanStatus.UNSOLVABLE, None, "Fast Downward proved the task "
+                              "unsolvable", stats)
         if returncode in _INCOMPLETE:
-            return PlanResult(PlanStatus.UNSOLVABLE_WITHIN_HORIZON, reason="the search "
-                              "finished without a plan (incomplete search or cost bound)",
-                              stats=stats)
+            return LiftedPlan(PlanStatus.UNSOLVABLE_WITHIN_HORIZON, None, "the search "
+                              "finished without a plan (incomplete search or cost bound)", stats)
         if returncode in _OUT_OF_RESOURCES:
-            return PlanResult(PlanStatus.TIMEOUT, reason=f"Fast Downward ran out of time or "
-                              f"memory (exit {returncode})", stats=stats)
+            return LiftedPlan(PlanStatus.TIMEOUT, None, f"Fast Downward ran out of time or "
+                              f"memory (exit {returncode})", stats)
         tail = "\n".join(output.strip().splitlines()[-8:])
-        return PlanResult(PlanStatus.ERROR, reason=f"Fast Downward failed (exit {returncode}): "
-                          f"{tail}", stats=stats)
+        return LiftedPlan(PlanStatus.ERROR, None, f"Fast Downward failed (exit {returncode}): "
+                          f"{tail}", stats)
+
+
+@dataclass(frozen=True)
+class LiftedPlan:
+    """Fast Downward's answer on a lifted domain and problem (:meth:`solve_lifted`)."""
+
+    status: PlanStatus
+    steps: tuple[tuple[str, tuple[str, ...]], ...] | None
+    reason: str = ""
+    stats: Mapping[str, Any] = field(default_factory=dict)
 
 
 def _run(command: list[str], folder: Path, timeout: float | None) -> tuple[int, str, bool]:
@@ -179,20 +212,14 @@ def _plan_file(folder: Path) -> str | None:
     return numbered[-1].read_text(encoding="utf-8") if numbered else None
 
 
-def _map_plan(task: GroundTask, text: str) -> tuple[GroundAction, ...]:
-    index = {(a.name, a.args): a for a in task.actions}
-    plan = []
+def _parse_plan(text: str) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    steps = []
     for line in text.splitlines():
         line = line.split(";", 1)[0].strip()
-        if not line:
-            continue
-        name, *args = line.strip("()").lower().split()
-        action = index.get((name, tuple(args)))
-        if action is None:
-            raise PlannerError(f"Fast Downward's plan uses ({name} {' '.join(args)}), which "
-                               "is not an action of the ground task")
-        plan.append(action)
-    return tuple(plan)
+        if line:
+            name, *args = line.strip("()").lower().split()
+            steps.append((name, tuple(args)))
+    return tuple(steps)
 
 
 _STAT_PATTERNS = {

@@ -309,7 +309,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     problem, facts = optimistic_problem(loaded, max_level)
     samplers = _Samplers(loaded, attempts, deadline=deadline)
     failures: list[RefinementFailure] = []
-    tasks: dict[tuple[Block, ...], Any] = {}
+    tasks: dict[tuple[Block, ...], Any] = {}  # ground (SAT) or lifted (FD) per set
     horizon: dict[tuple[Block, ...], int] = {}
     visits: dict[tuple[Block, ...], int] = {}
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0, "method": "coast",
@@ -333,16 +333,19 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     sampling_spent = 0.0
     choice: dict[tuple, int] = {}  # persists: a plan sampled again continues with new samples
 
-    def base_plan(plan) -> list:
+    lifted = getattr(task_planner, "solve_lifted", None)  # Fast Downward grounds for itself
+
+    def base_plan(steps) -> list:
         strip = strip_timesteps if encoding == "timesteps" else (lambda args: args)
         try:
-            return [by_key[(a.name, strip(a.args))] for a in plan]
+            return [by_key[(name, strip(args))] for name, args in steps]
         except KeyError as missing:  # the rewrite only adds preconditions: cannot happen
             raise RuntimeError(f"the rewritten task planned {missing}, which the optimistic "
                                "task does not have") from None
 
     def plan_under(blocks):
-        """The planner's answer for ``blocks``, growing the timesteps while it finds none."""
+        """(status, reason, plan over the optimistic task's actions or None) for ``blocks``,
+        growing the timesteps while the planner finds no plan that short."""
         while True:
             task = tasks.get(blocks)
             if task is None:
@@ -351,17 +354,26 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                     horizon[blocks] = max(needed, horizon.get(blocks)
                                           or timesteps or max(16, 2 * longest))
                 t0 = time.perf_counter()
-                task = ground(*coast_rewrite(loaded.domain, problem, list(blocks),
-                                             encoding=encoding, timesteps=horizon.get(blocks)))
+                task = coast_rewrite(loaded.domain, problem, list(blocks), encoding=encoding,
+                                     timesteps=horizon.get(blocks))
+                if lifted is None:
+                    task = ground(*task)
                 stats["grounding_time_s"] += time.perf_counter() - t0
                 tasks[blocks] = task
             t0 = time.perf_counter()
-            planned = task_planner.solve(task, None, deadline=deadline)
+            if lifted is not None:
+                planned = lifted(*task, deadline=deadline)
+                steps = planned.steps
+            else:
+                planned = task_planner.solve(task, None, deadline=deadline)
+                steps = None if planned.plan is None else [(a.name, a.args)
+                                                           for a in planned.plan]
             stats["planning_time_s"] += time.perf_counter() - t0
             stats["planner_calls"] += 1
-            if (planned.status.solved or planned.status.json_status == "timeout"
+            status = planned.status
+            if (status.solved or status.json_status == "timeout"
                     or encoding != "timesteps" or horizon[blocks] >= max_timesteps):
-                return planned
+                return status, planned.reason, (None if steps is None else base_plan(steps))
             horizon[blocks] = min(max_timesteps, 2 * horizon[blocks])
             del tasks[blocks]
             stats["timestep_growths"] = stats.get("timestep_growths", 0) + 1
@@ -383,15 +395,16 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             _, _, _, blocks = heapq.heappop(queue)
             visits[blocks] = visits.get(blocks, 0) + 1
             stats["queue_pops"] += 1
-            planned = plan_under(blocks)
-            if not planned.status.solved:
-                if planned.status.json_status == "timeout":
-                    return finish(None, "timeout", f"planner: {planned.reason}")
+            status, reason, plan = plan_under(blocks)
+            if plan is None:
+                if status.json_status == "timeout":
+                    return finish(None, "timeout", f"planner: {reason}")
+                if status.json_status == "error":
+                    return finish(None, "error", f"planner: {reason}")
                 stats["unsolvable_sets"] += 1
                 continue  # this set is exhausted; the older ones stay in the queue
             budget = search_sample_ratio * stats["planning_time_s"] - sampling_spent
             t0 = time.perf_counter()
-            plan = base_plan(planned.plan)
             longest = max(longest, len(plan))
             attempt = refine_plan(loaded, base, facts, plan, samplers, attempts,
                                   budget_s=max(0.0, budget), choice=choice,
