@@ -233,6 +233,8 @@ def test_timesteps_grow_when_the_plan_needs_more_and_never_reach_the_plan():
     assert all(len(step.args) == arity[step.name] for step in result.plan)
     with pytest.raises(ValueError, match="unknown COAST encoding"):
         refine_coast(loaded, "z3", encoding="clock")
+    with pytest.raises(ValueError, match="timesteps= belongs to"):
+        refine_coast(loaded, "z3", encoding="flags", timesteps=8)
     with pytest.raises(ValueError, match="belongs to method='coast'"):
         coast_z3.solve(toy.benchmark_problem(0), method="incremental", coast_encoding="flags")
 

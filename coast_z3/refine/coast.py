@@ -304,6 +304,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown COAST encoding {encoding!r}; choose from "
                          f"{', '.join(ENCODINGS)}")
+    if encoding != "timesteps" and timesteps is not None:
+        raise ValueError("timesteps= belongs to encoding='timesteps'")
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
     problem, facts = optimistic_problem(loaded, max_level)
