@@ -139,7 +139,6 @@ class SatSession:
             raise ValueError(f"constraint {constraint.id!r} is already active")
         t0 = time.perf_counter()
         track = self.encoding.vars.new()
-        clauses: list[list[int]] = []
         emitter = None
         if isinstance(constraint, Z3Callback):
             if self.solver_name != "z3":
