@@ -35,11 +35,10 @@ def run_one(n: int, seed: int, method: str, planner: str, max_time: float,
     from coast_z3.domains import toy
 
     name, _, encoding = method.partition("/")
-    extra = {"coast_encoding": encoding} if encoding else {}
     solution = coast_z3.solve(toy.problem(n, seed), method=name, planner=planner,
                               max_time=max_time,
                               constraints=rules_path if method == "viz-coast" else None,
-                              **extra)
+                              coast_encoding=encoding or "timesteps")
     s = solution.stats
     return {"blocks": n, "seed": seed, "method": method, "planner": planner,
             "solved": solution.plan is not None, "status": s["status"],

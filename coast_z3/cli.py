@@ -245,8 +245,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         solution = solve(bundled.problem(index), method=args.method, planner=args.planner,
                          constraints=args.constraints, max_time=args.time_limit or 600.0,
                          seed=args.seed, feedback_size=args.feedback_size,
-                         **({"coast_encoding": args.coast_encoding}
-                            if args.coast_encoding is not None else {}))
+                         coast_encoding=args.coast_encoding or "timesteps")
     total = time.perf_counter() - start
     s = solution.stats
     stats = {"refinement_failures": s.get("refinement_failures", 0),

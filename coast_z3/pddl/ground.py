@@ -497,10 +497,13 @@ class _Grounder:
                         if entry.add:
                             added.append((entry, binding))
             still_pending: list[tuple[_EffectEntry, dict[str, str]]] = []
-            for n, (entry, binding) in enumerate(itertools.chain(pending, added)):
-                if n < len(pending) and fresh is not None and entry.depends.isdisjoint(fresh):
+            recheck = added  # this round's entries, and the older ones whose inputs grew
+            for entry, binding in pending:
+                if fresh is not None and entry.depends.isdisjoint(fresh):
                     still_pending.append((entry, binding))  # nothing it reads is new
-                    continue
+                else:
+                    recheck.append((entry, binding))
+            for entry, binding in recheck:
                 fired_all = True
                 for inner in self._quantified(entry.variables, binding):
                     if self.holds(entry.condition, inner):

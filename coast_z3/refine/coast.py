@@ -68,12 +68,21 @@ from ..pddl.model import (
 )
 from ..planners import create_planner
 from ..streams.problem import LoadedProblem, optimistic_problem
-from .loop import RefinementFailure, RefinementResult, _Samplers, backend_stats, refine_plan
+from .loop import (
+    RefinementFailure,
+    RefinementResult,
+    _Samplers,
+    backend_stats,
+    record_solution,
+    refine_plan,
+)
 
 LOG, FAIL = "coast-log-", "coast-fail-"
 AT, NEXT, TIMESTEP = "coast-at", "coast-next", "coast-t"
 T1, T2 = "?coast-t1", "?coast-t2"
 ENCODINGS = ("timesteps", "flags")
+#: timesteps a constraint set starts with at least (COAST's domain files have 25)
+MIN_TIMESTEPS = 16
 Step = tuple[str, tuple[str, ...]]
 Block = tuple[tuple[Step, ...], int]
 
@@ -97,16 +106,21 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
     takes two more arguments, the timesteps it goes from and to). ``"flags"`` is ours:
     0-ary prefix flags, no bound on the plan length and no timestep arguments."""
     if encoding == "timesteps":
-        longest = max((k + 1 for _, k in blocks), default=0)
+        needed = _steps_needed(blocks)
         if timesteps is None:
-            timesteps = max(16, 2 * longest)
-        if timesteps < max(1, longest):
+            timesteps = max(MIN_TIMESTEPS, 2 * needed)
+        if timesteps < needed:
             raise ValueError(f"{timesteps} timestep(s) cannot hold a block at step "
-                             f"{longest - 1}")
+                             f"{needed - 1}")
         return _rewrite_timesteps(domain, problem, blocks, wildcard, timesteps)
     if encoding == "flags":
         return _rewrite_flags(domain, problem, blocks, wildcard)
     raise ValueError(f"unknown COAST encoding {encoding!r}; choose from {', '.join(ENCODINGS)}")
+
+
+def _steps_needed(blocks: list[Block] | tuple[Block, ...]) -> int:
+    """Timesteps a set of blocks needs at least: each names the step after its failed one."""
+    return max((k + 1 for _, k in blocks), default=1)
 
 
 def _schema(domain: Domain, name: str) -> Action:
@@ -298,7 +312,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     """Plan and refine ``loaded`` with COAST's loop (see the module docstring).
 
     ``encoding``: see :func:`coast_rewrite`. With ``"timesteps"`` a constraint set starts
-    with ``timesteps`` timestep objects (default: 16, or twice the longest plan seen so far)
+    with ``timesteps`` timestep objects (default: ``MIN_TIMESTEPS`` or twice the longest plan seen)
     and doubles them, up to ``max_timesteps``, when the planner finds no plan that short:
     COAST fixes the number in its domain files, which a library cannot know in advance."""
     if encoding not in ENCODINGS:
@@ -352,9 +366,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             task = tasks.get(blocks)
             if task is None:
                 if encoding == "timesteps":
-                    needed = max((k + 1 for _, k in blocks), default=1)
-                    horizon[blocks] = max(needed, horizon.get(blocks)
-                                          or timesteps or max(16, 2 * longest))
+                    horizon[blocks] = max(_steps_needed(blocks), horizon.get(blocks)
+                                          or timesteps or max(MIN_TIMESTEPS, 2 * longest))
                 t0 = time.perf_counter()
                 task = coast_rewrite(loaded.domain, problem, list(blocks), encoding=encoding,
                                      timesteps=horizon.get(blocks))
@@ -413,10 +426,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                                   binding_queue=True)
             sampling_spent += time.perf_counter() - t0
             if attempt.failure is None:
-                stats["preimage"] = attempt.preimage
-                stats["cost"] = attempt.cost
-                return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
-                              f"after {len(failures)} refinement failure(s)")
+                return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
             failures.append(attempt.failure)
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")

@@ -51,7 +51,7 @@ class RefinementFailure:
 @dataclass
 class RefinementResult:
     plan: list[Action] | None
-    status: str  # "solved", "unsolvable", "timeout", "failure-limit"
+    status: str  # "solved", "unsolvable", "timeout", "failure-limit", "interrupted", "error"
     reason: str
     failures: list[RefinementFailure] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
@@ -479,6 +479,16 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
     return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable)
 
 
+def record_solution(stats: dict[str, Any], attempt: PlanRefinement,
+                    failures: list[RefinementFailure]) -> str:
+    """Put a refined plan's preimage and cost where ``solve`` reads them (both loops);
+    returns the status reason."""
+    stats["preimage"] = attempt.preimage
+    stats["cost"] = attempt.cost
+    return (f"plan of {len(attempt.plan)} action(s) after {len(failures)} refinement "
+            "failure(s)")
+
+
 def refine_incremental(loaded: LoadedProblem, planner: str = "auto",
                        **options: Any) -> RefinementResult:
     """Solve ``loaded`` with the ``incremental`` method (see :func:`refine`)."""
@@ -562,10 +572,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
                                   choice=choice)
             if attempt.failure is None:
-                stats["preimage"] = attempt.preimage
-                stats["cost"] = attempt.cost
-                return finish(attempt.plan, "solved", f"plan of {len(attempt.plan)} action(s) "
-                              f"after {len(failures)} refinement failure(s)")
+                return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
             failures.append(attempt.failure)
             retryable = retryable or attempt.retryable
             plan = attempt.symbolic
