@@ -279,3 +279,24 @@ def test_coast_with_fast_downward_grounds_only_the_optimistic_task(monkeypatch):
     result = coast.refine_coast(load(toy.benchmark_problem(2)), "fd", max_time=60)
     assert result.status == "solved", result.reason
     assert result.stats["planner_calls"] >= 2 and len(calls) == 1
+
+
+def test_a_planner_error_ends_coast_at_once(monkeypatch):
+    """An error is not "no plan that short": no timestep growth, no other set, status error
+    (the loop grew the timesteps up to the cap on an error before)."""
+    from coast_z3.domains import toy
+    from coast_z3.planners.base import PlanResult, PlanStatus
+    from coast_z3.refine import coast
+    from coast_z3.streams.problem import load
+
+    class Broken:
+        calls = 0
+
+        def solve(self, task, constraints=None, *, deadline=None, seed=0):
+            Broken.calls += 1
+            return PlanResult(PlanStatus.ERROR, reason="the solver crashed")
+
+    monkeypatch.setattr(coast, "create_planner", lambda name, **options: Broken())
+    result = coast.refine_coast(load(toy.benchmark_problem(0)), "z3", max_time=30)
+    assert result.status == "error" and "the solver crashed" in result.reason
+    assert Broken.calls == 1 and "timestep_growths" not in result.stats

@@ -312,9 +312,9 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     """Plan and refine ``loaded`` with COAST's loop (see the module docstring).
 
     ``encoding``: see :func:`coast_rewrite`. With ``"timesteps"`` a constraint set starts
-    with ``timesteps`` timestep objects (default: ``MIN_TIMESTEPS`` or twice the longest plan seen)
-    and doubles them, up to ``max_timesteps``, when the planner finds no plan that short:
-    COAST fixes the number in its domain files, which a library cannot know in advance."""
+    with ``timesteps`` timestep objects (default: ``MIN_TIMESTEPS`` or twice the longest
+    plan seen) and doubles them, up to ``max_timesteps``, when the planner finds no plan that
+    short: COAST fixes the number in its domain files, which a library cannot know."""
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown COAST encoding {encoding!r}; choose from "
                          f"{', '.join(ENCODINGS)}")
@@ -386,8 +386,9 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             stats["planning_time_s"] += time.perf_counter() - t0
             stats["planner_calls"] += 1
             status = planned.status
-            if (status.solved or status.json_status == "timeout"
-                    or encoding != "timesteps" or horizon[blocks] >= max_timesteps):
+            # only "no plan that short" asks for more timesteps; a timeout or an error is final
+            if (status.json_status != "unsolvable" or encoding != "timesteps"
+                    or horizon[blocks] >= max_timesteps):
                 return status, planned.reason, (None if steps is None else base_plan(steps))
             horizon[blocks] = min(max_timesteps, 2 * horizon[blocks])
             del tasks[blocks]
