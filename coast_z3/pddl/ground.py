@@ -122,6 +122,12 @@ def _atoms_with_polarity(cond: Condition, positive: bool = True) -> Iterator[tup
         yield from _atoms_with_polarity(cond.body, positive)
 
 
+def _read_positively(cond: Condition) -> frozenset[str]:
+    """Predicates of the positive atoms of an NNF condition: under the relaxation only new
+    atoms of these can change its truth (negative fluent literals count as satisfiable)."""
+    return frozenset(p for p, positive in _atoms_with_polarity(cond) if positive)
+
+
 def stratify(domain: Domain) -> dict[str, int]:
     """Stratum of each derived predicate: a negated dependency must sit in a lower stratum."""
     derived = domain.derived_predicates
@@ -164,9 +170,8 @@ def _flatten_effect(effect: Effect, variables: tuple[TypedName, ...], conditions
             _flatten_effect(part, variables, conditions, out, costs)
     elif isinstance(effect, (Add, Delete)):
         cond: Condition = to_nnf(And(conditions)) if conditions else Truth()
-        depends = frozenset(p for p, positive in _atoms_with_polarity(cond) if positive)
         out.append(_EffectEntry(variables, cond, effect.atom, isinstance(effect, Add),
-                                depends))
+                                _read_positively(cond)))
     elif isinstance(effect, When):
         _flatten_effect(effect.effect, variables, conditions + (effect.condition,), out, costs)
     elif isinstance(effect, ForAllEffect):
@@ -223,9 +228,8 @@ def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Con
     costs: list = []
     if effect is not None:
         _flatten_effect(effect, (), (), entries, costs)
-    depends = frozenset(p for p, positive in _atoms_with_polarity(nnf) if positive)
     return _Schema(name, parameters, nnf, join, free, tuple(entries), tuple(costs), is_axiom,
-                   depends)
+                   _read_positively(nnf))
 
 
 # --------------------------------------------------------------------------- the grounder
@@ -472,7 +476,7 @@ class _Grounder:
         changed = True
         # semi-naive in the coarse: a schema is looked at again only when a predicate its
         # precondition reads got new atoms in the last round (a timestep rewrite needs one
-        # round per timestep; re-testing every rejected binding each round cost 30x here)
+        # round per timestep; re-testing every rejected binding each round was 7x slower there)
         fresh: set[str] | None = None
         while changed:
             changed = False
