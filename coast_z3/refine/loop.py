@@ -46,6 +46,9 @@ class RefinementFailure:
     plan: tuple[tuple[str, tuple[str, ...]], ...] = ()  # the symbolic plan that failed
     # the partial bindings when it failed: optimistic object -> the real value bound to it
     bindings: tuple[tuple[str, Any], ...] = ()
+    # the part of ``state`` the failed instance depends on (see :func:`relevant_state`):
+    # what the learned state-action block is conditioned on
+    relevant: frozenset[Atom] = frozenset()
 
 
 @dataclass
@@ -469,7 +472,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
                                   for x in failed.inputs),
         step, plan[step], symbolic,
         f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan),
-        tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())))
+        tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())),
+        relevant_state(failed, symbolic))
     # the failed instance and those that made its inputs: can any of them still sample?
     producers = {o: r for r in ordered for o in r.outputs}
     involved = [failed] + [producers[x] for x in failed.inputs if x in producers]
@@ -477,6 +481,20 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
         r.stream.name, tuple(bindings.get(x, x) for x in r.inputs), None)
         not in samplers.enumerated for r in involved)
     return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable)
+
+
+def relevant_state(failed: StreamResult, state: frozenset[Atom]) -> frozenset[Atom]:
+    """The facts of ``state`` that the failed stream instance depends on: those that mention
+    one of its inputs (the blocker's pose in a collision test, the configuration a motion
+    starts from) and, for a fluent stream, every fact over its fluent predicates (what it was
+    given). A block conditioned on these holds wherever the same instance would be asked
+    again; conditioned on the whole state it held only in that exact state, so a plan that
+    first moved an unrelated block met the same failure again: on the toy line with 7 blocks
+    one ordering of the objects took 100 failures (every subset of the clutter moved before
+    the blocker) where this takes a handful."""
+    inputs = set(failed.inputs)
+    fluents = set(failed.stream.fluents)
+    return frozenset(a for a in state if a.predicate in fluents or inputs.intersection(a.args))
 
 
 def record_solution(stats: dict[str, Any], attempt: PlanRefinement,
@@ -577,7 +595,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             retryable = retryable or attempt.retryable
             plan = attempt.symbolic
             step = attempt.failure.step
-            symbolic = attempt.failure.state
+            symbolic = attempt.failure.relevant
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             c = ConstraintBuilder(loaded.domain)

@@ -106,7 +106,9 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
     names = {} if names is None else names
     facts: set[Atom] = set(init)
     index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
-    for atom in facts:
+    # sorted: the order of the index is the order of the bindings and so of the optimistic
+    # objects' names; a set's order would make them depend on PYTHONHASHSEED
+    for atom in sorted(facts, key=str):
         index[atom.predicate].append(atom.args)
     results: list[StreamResult] = []
     certified_by: dict[Atom, StreamResult] = {}
