@@ -289,3 +289,41 @@ def test_grounding_thirty_blocks_is_fast():
     # pick/put per block, stack/unstack per ordered pair (x = y is relaxed-reachable: no =)
     assert len(task.actions) == 2 * 30 + 2 * 30 * 30
     assert elapsed < 1.0
+
+
+def _unsafe_pose_task(blocks: int):
+    """The toy line's optimistic task: an axiom whose parameters only its ``exists`` binds."""
+    from coast_z3.domains import toy
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.problem(blocks, 0))
+    problem, _ = optimistic_problem(loaded)
+    return loaded.domain, problem
+
+
+def test_an_axiom_is_joined_on_the_atoms_inside_its_exists():
+    # (:derived (UnsafePose ?b ?p) (exists (?b2 ?p2) (and (Pose ?b ?p) ...))): before, ?b and
+    # ?p were enumerated over every object pair (2361 candidates at 8 blocks, 0.5 s)
+    domain, problem = _unsafe_pose_task(8)
+    task = ground(domain, problem)
+    objects = len(problem.objects) + len(domain.constants)
+    assert task.stats.candidate_actions < objects * 4
+
+
+def test_the_validator_tries_an_axiom_on_the_atoms_inside_its_exists(monkeypatch):
+    from coast_z3.pddl import validate
+
+    domain, problem = _unsafe_pose_task(6)
+    tried = []
+    original = validate._Evaluator.bindings
+
+    def counting(self, variables, binding):
+        for found in original(self, variables, binding):
+            tried.append(found)
+            yield found
+
+    monkeypatch.setattr(validate._Evaluator, "bindings", counting)
+    derived = Simulator(domain, problem).derived_atoms()
+    assert not derived  # optimistically every pose is collision-free
+    objects = len(problem.objects) + len(domain.constants)
+    assert len(tried) < objects  # was objects squared: every (?b, ?p) pair

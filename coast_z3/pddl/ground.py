@@ -201,6 +201,22 @@ class _Schema:
     depends: frozenset[str] = frozenset()
 
 
+def _necessary_atoms(nnf: Condition) -> Iterator[Atom]:
+    """Positive atoms every satisfying binding of ``nnf``'s free variables makes true: the
+    top-level conjuncts, and the conjuncts of a top-level ``exists`` that mention none of its
+    variables (``exists ?x (and (Pose ?b ?p) ...)`` needs ``(Pose ?b ?p)``). Joined on, they
+    keep the grounder from enumerating the parameters over every object: the toy's
+    ``UnsafePose ?b ?p`` axiom was tried for all object pairs (2025 at 8 blocks, 0.5 s)."""
+    for part in _conjuncts(nnf):
+        if isinstance(part, Atom):
+            yield part
+        elif isinstance(part, Exists):
+            names = {v.name for v in part.variables}
+            for inner in _necessary_atoms(part.body):
+                if not names.intersection(inner.args):
+                    yield inner
+
+
 def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Atom, ...]:
     """Greedy join order: next the atom sharing the most variables already bound."""
     params = {p.name for p in parameters}
@@ -220,7 +236,7 @@ def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Ato
 def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Condition,
                  effect: Effect | None, is_axiom: bool) -> _Schema:
     nnf = to_nnf(precondition)
-    join_atoms = list(dict.fromkeys(c for c in _conjuncts(nnf) if isinstance(c, Atom)))
+    join_atoms = list(dict.fromkeys(_necessary_atoms(nnf)))
     join = _order_join(join_atoms, parameters)
     covered = {t for atom in join for t in atom.args}
     free = tuple(p for p in parameters if p.name not in covered)

@@ -46,6 +46,22 @@ from .model import (
 from .sexpr import SList, Symbol, read_all
 
 
+def _implied_atoms(body: Condition) -> list[Atom]:
+    """The positive atoms among the conjuncts of ``body``, and among those of a conjunct
+    ``exists`` the ones that mention none of its variables: each must hold whenever ``body``
+    does. An axiom ``(UnsafePose ?b ?p)`` whose condition is ``exists ?b2 ?p2 (and (Pose ?b
+    ?p) ...)`` is then tried on the Pose atoms, not on every pair of objects (0.25 s of a
+    0.6 s toy run with 8 blocks)."""
+    found: list[Atom] = []
+    for part in (body.operands if isinstance(body, And) else (body,)):
+        if isinstance(part, Atom):
+            found.append(part)
+        elif isinstance(part, Exists):
+            names = {v.name for v in part.variables}
+            found.extend(a for a in _implied_atoms(part.body) if not names.intersection(a.args))
+    return found
+
+
 @dataclass(frozen=True, slots=True)
 class PlanStep:
     """One plan step as written: an action name and its arguments (object names)."""
@@ -164,10 +180,9 @@ class _Evaluator:
         its positive top-level atoms over basic predicates true in the state (a false one
         makes a conjunction false), the other variables enumerated over their types. The
         same answers as :meth:`bindings`, without the cross product."""
-        conjuncts = body.operands if isinstance(body, And) else (body,)
         names = {v.name for v in variables}
-        join = [c for c in conjuncts if isinstance(c, Atom)
-                and c.predicate not in self.derived_names and any(t in names for t in c.args)]
+        join = [c for c in _implied_atoms(body)
+                if c.predicate not in self.derived_names and any(t in names for t in c.args)]
         if not join:
             yield from self.bindings(variables, binding)
             return
