@@ -260,6 +260,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     for key in ("revisions", "relaxations", "repairs", "vlm", "coast_encoding"):
         if key in s:
             stats[key] = s[key]
+    # every phase's time (coast_z3.refine.phases): they sum to total_time_s
+    stats.update({k: round(v, 6) for k, v in s.items()
+                  if k.endswith("_time_s") and isinstance(v, float) and k not in stats})
     if solution.plan is None:
         status = s.get("status")
         status = status if status in ("timeout", "error") else "unsolvable"

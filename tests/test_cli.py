@@ -191,6 +191,10 @@ def test_solve_json_contract(capsys, tmp_path):
     assert set(payload) == {"status", "reason", "plan", "cost", "time_s", "stats"}
     assert payload["status"] == "solved" and set(payload["stats"]) >= SOLVE_STATS
     assert payload["plan"][0][0] == "pick" and isinstance(payload["plan"][0][2], float)
+    from coast_z3.refine.phases import PHASES
+
+    phases = {f"{name}_time_s" for name in PHASES}
+    assert phases <= set(payload["stats"]) and "other_time_s" in payload["stats"]
     rules = tmp_path / "rules.py"
     from coast_z3.domains import toy
 

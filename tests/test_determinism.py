@@ -82,3 +82,29 @@ def test_the_relevant_state_is_what_the_failed_instance_reads():
     failed = StreamResult(motion, ("q1", "q2"), ("#t1",), (), (), 0, 0)
     assert relevant_state(failed, state) == {Atom("atpose", ("b1", "v1")),
                                              Atom("atpose", ("b2", "v2"))}
+
+
+@pytest.mark.parametrize("method", ["incremental", "viz-coast", "coast+z3"])
+def test_the_phase_times_sum_to_the_total(method, tmp_path):
+    from coast_z3.refine.phases import PHASES
+
+    extra = {}
+    if method == "viz-coast":
+        reference = tmp_path / "reference.py"
+        reference.write_text(toy.REFERENCE_CONSTRAINTS)
+        extra["constraints"] = str(reference)
+    s = solve(toy.problem(4, 0), method=method, seed=0, max_time=60, **extra).stats
+    phases = sum(s[f"{name}_time_s"] for name in PHASES)
+    assert all(s[f"{name}_time_s"] >= 0 for name in PHASES)
+    assert abs(s["total_time_s"] - phases) <= 0.05 * s["total_time_s"]
+    assert s["planning_time_s"] > 0 and s["grounding_time_s"] > 0 and s["load_time_s"] > 0
+    if method == "viz-coast":
+        assert s["constraints_time_s"] > 0
+
+
+def test_a_phase_clock_rejects_an_unknown_phase():
+    from coast_z3.refine.phases import PhaseClock
+
+    clock = PhaseClock()
+    with pytest.raises(ValueError, match="unknown phase 'search'"):
+        clock.add("search", 1.0)

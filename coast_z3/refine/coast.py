@@ -76,6 +76,7 @@ from .loop import (
     record_solution,
     refine_plan,
 )
+from .phases import PhaseClock
 
 LOG, FAIL = "coast-log-", "coast-fail-"
 AT, NEXT, TIMESTEP = "coast-at", "coast-next", "coast-t"
@@ -308,7 +309,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                  max_failures: int = 100, attempts: int = 10, max_level: int = 3,
                  search_sample_ratio: float = 1.0, encoding: str = "timesteps",
                  timesteps: int | None = None, max_timesteps: int = 512,
-                 **planner_options: Any) -> RefinementResult:
+                 clock: PhaseClock | None = None, **planner_options: Any
+                 ) -> RefinementResult:
     """Plan and refine ``loaded`` with COAST's loop (see the module docstring).
 
     ``encoding``: see :func:`coast_rewrite`. With ``"timesteps"`` a constraint set starts
@@ -320,30 +322,30 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                          f"{', '.join(ENCODINGS)}")
     if encoding != "timesteps" and timesteps is not None:
         raise ValueError("timesteps= belongs to encoding='timesteps'")
-    start = time.perf_counter()
+    clock = PhaseClock() if clock is None else clock
     deadline = time.monotonic() + max_time
-    problem, facts = optimistic_problem(loaded, max_level)
+    with clock.phase("instantiation"):
+        problem, facts = optimistic_problem(loaded, max_level)
     samplers = _Samplers(loaded, attempts, deadline=deadline)
     failures: list[RefinementFailure] = []
     tasks: dict[tuple[Block, ...], Any] = {}  # ground (SAT) or lifted (FD) per set
     horizon: dict[tuple[Block, ...], int] = {}
     visits: dict[tuple[Block, ...], int] = {}
-    stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0, "method": "coast",
+    stats: dict[str, Any] = {"planner_calls": 0, "method": "coast",
                              "constraints_learned": 0, "optimistic_results": len(facts.results),
-                             "queue_pops": 0, "unsolvable_sets": 0, "grounding_time_s": 0.0,
-                             "coast_encoding": encoding}
-    t0 = time.perf_counter()
+                             "queue_pops": 0, "unsolvable_sets": 0, "coast_encoding": encoding}
     # the refinement sees the domain's own actions: the rewrite's auxiliaries (timestep
     # arguments, logs, flags) mean nothing to streams and must not reach the plan
-    base = ground(loaded.domain, problem)
+    with clock.phase("grounding"):
+        base = ground(loaded.domain, problem)
     by_key = {(a.name, a.args): a for a in base.actions}
-    stats["grounding_time_s"] += time.perf_counter() - t0
     longest = 0
     if planner in ("fd", "fd-lama"):
         # Fast Downward's invariant synthesis runs for minutes on the rewritten domains
         # (0-ary prefix flags under conditional effects; 7 s -> timeouts on the toy)
         planner_options.setdefault("invariant_time_limit", 1.0)
-    task_planner = create_planner(planner, **planner_options)
+    with clock.phase("planning"):  # a backend's first use imports its solver
+        task_planner = create_planner(planner, **planner_options)
     order = itertools.count()
     queue: list[tuple[int, int, int, tuple[Block, ...]]] = [(0, 0, next(order), ())]
     sampling_spent = 0.0
@@ -368,22 +370,20 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                 if encoding == "timesteps":
                     horizon[blocks] = max(_steps_needed(blocks), horizon.get(blocks)
                                           or timesteps or max(MIN_TIMESTEPS, 2 * longest))
-                t0 = time.perf_counter()
-                task = coast_rewrite(loaded.domain, problem, list(blocks), encoding=encoding,
-                                     timesteps=horizon.get(blocks))
-                if lifted is None:
-                    task = ground(*task)
-                stats["grounding_time_s"] += time.perf_counter() - t0
+                with clock.phase("grounding"):
+                    task = coast_rewrite(loaded.domain, problem, list(blocks),
+                                         encoding=encoding, timesteps=horizon.get(blocks))
+                    if lifted is None:
+                        task = ground(*task)
                 tasks[blocks] = task
-            t0 = time.perf_counter()
-            if lifted is not None:
-                planned = lifted(*task, deadline=deadline)
-                steps = planned.steps
-            else:
-                planned = task_planner.solve(task, None, deadline=deadline)
-                steps = None if planned.plan is None else [(a.name, a.args)
-                                                           for a in planned.plan]
-            stats["planning_time_s"] += time.perf_counter() - t0
+            with clock.phase("planning"):
+                if lifted is not None:
+                    planned = lifted(*task, deadline=deadline)
+                    steps = planned.steps
+                else:
+                    planned = task_planner.solve(task, None, deadline=deadline)
+                    steps = None if planned.plan is None else [(a.name, a.args)
+                                                               for a in planned.plan]
             stats["planner_calls"] += 1
             status = planned.status
             # only "no plan that short" asks for more timesteps; a timeout or an error is final
@@ -396,7 +396,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
 
     def finish(plan, status, reason):
         stats.update(samplers.summary(), refinement_failures=len(failures),
-                     total_time_s=time.perf_counter() - start, queue_left=len(queue))
+                     queue_left=len(queue))
+        stats.update(clock.stats())
         stats.update(backend_stats(task_planner))
         return RefinementResult(plan, status, reason, failures, stats)
 
@@ -419,12 +420,15 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                     return finish(None, "error", f"planner: {reason}")
                 stats["unsolvable_sets"] += 1
                 continue  # this set is exhausted; the older ones stay in the queue
-            budget = search_sample_ratio * stats["planning_time_s"] - sampling_spent
+            budget = search_sample_ratio * clock.seconds["planning"] - sampling_spent
             t0 = time.perf_counter()
             longest = max(longest, len(plan))
-            attempt = refine_plan(loaded, base, facts, plan, samplers, attempts,
-                                  budget_s=max(0.0, budget), choice=choice,
-                                  binding_queue=True)
+            sampled = samplers.time_s
+            with clock.phase("refinement"):
+                attempt = refine_plan(loaded, base, facts, plan, samplers, attempts,
+                                      budget_s=max(0.0, budget), choice=choice,
+                                      binding_queue=True)
+            clock.move("refinement", "sampling", samplers.time_s - sampled)
             sampling_spent += time.perf_counter() - t0
             if attempt.failure is None:
                 return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
@@ -432,10 +436,11 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             stats["constraints_learned"] += 1
-            push(blocks)  # the same set again later: other samples may work
-            new = _block(attempt.failure)
-            if new not in blocks:
-                push(blocks + (new,))
+            with clock.phase("learning"):
+                push(blocks)  # the same set again later: other samples may work
+                new = _block(attempt.failure)
+                if new not in blocks:
+                    push(blocks + (new,))
         return finish(None, "unsolvable", "every constraint set in COAST's queue is "
                                           "unsolvable")
     except KeyboardInterrupt:

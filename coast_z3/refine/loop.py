@@ -30,6 +30,7 @@ from ..streams.language import Action
 from ..streams.optimistic import StreamResult, is_rule, relied_atoms, stream_plan
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .methods import IncrementalMethod, Method
+from .phases import PhaseClock
 
 
 @dataclass(frozen=True, slots=True)
@@ -516,29 +517,33 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "auto",
 def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
            max_time: float = 60.0, max_failures: int = 100, attempts: int = 10,
            max_level: int = 3, constraints: ConstraintSet | None = None,
-           fail_fast: bool = False, **planner_options: Any) -> RefinementResult:
+           fail_fast: bool = False, clock: PhaseClock | None = None,
+           **planner_options: Any) -> RefinementResult:
     """Plan and refine ``loaded``; ``method`` turns each refinement failure into constraints.
     ``constraints`` (over the domain's predicates and the problem's objects) hold from the
-    first plan on."""
-    start = time.perf_counter()
+    first plan on. ``clock`` (the caller's, when it timed phases before) gets the time of
+    each phase; the result's stats carry them (:mod:`coast_z3.refine.phases`)."""
+    clock = PhaseClock() if clock is None else clock
     deadline = time.monotonic() + max_time
-    problem, facts = optimistic_problem(loaded, max_level)
-    task = ground(loaded.domain, problem)
-    task_planner = create_planner(planner, **planner_options)
+    with clock.phase("instantiation"):
+        problem, facts = optimistic_problem(loaded, max_level)
+    with clock.phase("grounding"):
+        task = ground(loaded.domain, problem)
+    with clock.phase("planning"):  # a backend's first use imports its solver
+        task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts, fail_fast, deadline)
     constraints = constraints if constraints is not None else ConstraintSet()
     base = constraints  # what the caller gave: a restart goes back to it
     retryable = False  # a failure since the last restart that more samples could undo
     choice: dict[tuple, int] | None = None  # persistent sample choice, after a restart
     failures: list[RefinementFailure] = []
-    stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
-                             "optimistic_results": len(facts.results),
+    stats: dict[str, Any] = {"planner_calls": 0, "optimistic_results": len(facts.results),
                              "method": method.name, "constraints_learned": 0}
 
     def finish(plan, status, reason):
         stats.update(samplers.summary(), refinement_failures=len(failures),
-                     total_time_s=time.perf_counter() - start,
                      constraints_at_end=len(constraints.constraints))
+        stats.update(clock.stats())
         stats.update(backend_stats(task_planner))
         for counter in ("revisions", "relaxations", "repairs"):
             if hasattr(method, counter):
@@ -549,24 +554,24 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
         while True:
             if time.monotonic() > deadline:
                 return finish(None, "timeout", f"time limit of {max_time} s reached")
-            t0 = time.perf_counter()
             try:
-                planned = task_planner.solve(task, constraints, deadline=deadline)
+                with clock.phase("planning"):
+                    planned = task_planner.solve(task, constraints, deadline=deadline)
             except ConstraintError as error:  # the constraints do not apply to this task
-                stats["planning_time_s"] += time.perf_counter() - t0
                 repaired = getattr(method, "repair", None)
-                fixed = repaired(error, constraints) if repaired is not None else None
+                with clock.phase("feedback"):
+                    fixed = repaired(error, constraints) if repaired is not None else None
                 if fixed is None:
                     raise
                 constraints = fixed
                 continue
-            stats["planning_time_s"] += time.perf_counter() - t0
             stats["planner_calls"] += 1
             if not planned.status.solved:
                 relax = getattr(method, "relax", None)
                 if relax is not None and planned.status.json_status == "unsolvable":
-                    relaxed = relax(planned.reason, list(planned.diagnostics.get(
-                        "conflicting_constraints", ())), constraints)
+                    with clock.phase("feedback"):
+                        relaxed = relax(planned.reason, list(planned.diagnostics.get(
+                            "conflicting_constraints", ())), constraints)
                     if relaxed is not None:
                         constraints = relaxed
                         continue
@@ -587,8 +592,11 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                 return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
-            attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
-                                  choice=choice)
+            sampled = samplers.time_s
+            with clock.phase("refinement"):
+                attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
+                                      choice=choice)
+            clock.move("refinement", "sampling", samplers.time_s - sampled)
             if attempt.failure is None:
                 return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
             failures.append(attempt.failure)
@@ -598,12 +606,16 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             symbolic = attempt.failure.relevant
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
-            c = ConstraintBuilder(loaded.domain)
-            name, args = plan[step]
-            state_facts = [c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str)]
-            c.forbid(c.action(name, *args), when=c.all_of(*state_facts),
-                     reason=failures[-1].reason, id=f"block-{len(failures)}")
-            constraints = method.learn(failures[-1], c.build().constraints[0], constraints)
+            asked = method.feedback_time_s
+            with clock.phase("learning"):
+                c = ConstraintBuilder(loaded.domain)
+                name, args = plan[step]
+                state_facts = [c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str)]
+                c.forbid(c.action(name, *args), when=c.all_of(*state_facts),
+                         reason=failures[-1].reason, id=f"block-{len(failures)}")
+                constraints = method.learn(failures[-1], c.build().constraints[0],
+                                           constraints)
+            clock.move("learning", "feedback", method.feedback_time_s - asked)
             stats["constraints_learned"] += 1
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

@@ -15,6 +15,7 @@ loop ends there as it always did.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Protocol
@@ -37,6 +38,8 @@ class Feedback(Protocol):
 
 class Method(Protocol):
     name: str
+    #: seconds spent in the constraint writer's hooks during ``learn`` (the VLM's revision)
+    feedback_time_s: float
 
     def learn(self, failure, block: Constraint, constraints: ConstraintSet) -> ConstraintSet:
         """The constraints to plan with after ``failure`` (``block`` forbids its action in
@@ -45,6 +48,7 @@ class Method(Protocol):
 
 class IncrementalMethod:
     name = "incremental"
+    feedback_time_s = 0.0
 
     def learn(self, failure, block: Constraint, constraints: ConstraintSet) -> ConstraintSet:
         del failure
@@ -69,6 +73,7 @@ class VizCoastMethod:
         self.temporary: list[str] = []
         self.permanent = False
         self.revisions = 0
+        self.feedback_time_s = 0.0
 
     def learn(self, failure, block: Constraint, constraints: ConstraintSet) -> ConstraintSet:
         if self.permanent:
@@ -79,7 +84,9 @@ class VizCoastMethod:
         constraints = constraints.with_constraints(temporary)
         if len(self.cache) < self.feedback_size:
             return constraints
+        asked = time.perf_counter()
         revised = self.revise(list(self.cache), constraints) if self.revise else None
+        self.feedback_time_s += time.perf_counter() - asked
         self.revisions += 1
         self.cache.clear()
         base = constraints.without(*self.temporary)

@@ -20,6 +20,7 @@ from ..streams.problem import load, named_problem
 from .coast import refine_coast
 from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
+from .phases import PhaseClock
 
 METHODS = ("incremental", "viz-coast", "coast")
 #: the paper's baseline names: a method with its planner
@@ -67,6 +68,7 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
     ``coast_encoding`` (method ``coast`` only): ``timesteps``, COAST's own auxiliary PDDL
     (timestep objects, log and fail predicates), or ``flags``, our prefix flags (no bound on
     the plan length; see docs/architecture.md)."""
+    clock = PhaseClock()
     if method in COMBINATIONS:
         method, planner = COMBINATIONS[method]
     if method not in METHODS:
@@ -83,12 +85,14 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
     stats["ignored_options"] = sorted(pddlstream_kwargs)
     if "max_failures" in pddlstream_kwargs:
         max_refinement_failures = int(pddlstream_kwargs["max_failures"])
-    loaded = load(problem, seed=seed)
+    with clock.phase("load"):
+        loaded = load(problem, seed=seed)
     rules = None
     if isinstance(constraints, ConstraintSet):
         rules = constraints
     elif constraints is not None:
-        rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
+        with clock.phase("constraints"):
+            rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     if method != "viz-coast" and (feedback is not None or revise is not None):
         raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
     if method != "coast" and coast_encoding != "timesteps":
@@ -102,12 +106,12 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
                                     if o != "search_sample_ratio"]
         result = refine_coast(loaded, name, max_time=max_time,
                               max_failures=max_refinement_failures, search_sample_ratio=ratio,
-                              encoding=coast_encoding)
+                              encoding=coast_encoding, clock=clock)
     else:
         chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
                   else IncrementalMethod())
         result = refine(loaded, chosen, name, max_time=max_time,
-                        max_failures=max_refinement_failures, constraints=rules)
+                        max_failures=max_refinement_failures, constraints=rules, clock=clock)
     stats.update(result.stats)
     if "backend" in stats:  # auto: report the backend that planned
         stats["planner_requested"] = stats["planner"]
