@@ -13,6 +13,7 @@ no streams at all.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from ...streams.generator import from_gen_fn, from_test
@@ -88,7 +89,22 @@ def scene(n: int = 2, seed: int = 0) -> ToyScene:
     return ToyScene(widths, poses, {"table": TABLE, "goal": GOAL})
 
 
-def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
+@dataclass(frozen=True, slots=True)
+class ToyParts:
+    """What ``problem(n, seed)`` is made of, before any stream wrapper: the facts, the goal,
+    the named objects and the two plain stream functions (a pose generator and a collision
+    test). The benchmark against PDDLStream wraps these with PDDLStream's own wrappers, so
+    both planners get the very same problem."""
+
+    init: tuple
+    goal: tuple
+    constant_map: dict
+    sample_pose: Callable[[str, tuple[float, float]], Iterator[tuple[float] | None]]
+    cfree: Callable[[str, float, str, float], bool]
+
+
+def parts(n: int = 2, seed: int = 0) -> ToyParts:
+    """The parts of ``problem(n, seed)``; see :class:`ToyParts`."""
     import numpy as np
 
     geometry = scene(n, seed)
@@ -114,9 +130,17 @@ def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
         init += [("Block", block), ("Pose", block, pose), ("AtPose", block, pose)]
         init += [("Contained", block, pose, r) for r in regions.values()
                  if geometry.contained(block, pose, r)]
-    stream_map = {"sample-pose": from_gen_fn(sample_pose), "test-cfree": from_test(cfree)}
     constant_map = {name: name for name in widths} | regions
-    return PDDLProblem(DOMAIN, constant_map, STREAMS, stream_map, init, ("In", "red", GOAL))
+    return ToyParts(tuple(init), ("In", "red", GOAL), constant_map, sample_pose, cfree)
+
+
+def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
+    """The toy line with ``n`` blocks (see the module docstring), as a PDDLStream problem."""
+    made = parts(n, seed)
+    stream_map = {"sample-pose": from_gen_fn(made.sample_pose),
+                  "test-cfree": from_test(made.cfree)}
+    return PDDLProblem(DOMAIN, made.constant_map, STREAMS, stream_map, list(made.init),
+                       made.goal)
 
 
 #: The benchmark set: 30 problems sorted by size, 2..7 blocks with 5 seeds each.
