@@ -100,8 +100,8 @@ def test_stream_map_is_checked():
     with pytest.raises(StreamError, match="stream 'test-cfree' has no entry") as info:
         sp.check_stream_map(missing)
     assert info.value.line == 13
-    with pytest.raises(StreamError, match="undeclared stream.*sample-grasp"):
-        sp.check_stream_map({**full, "sample-grasp": fn})
+    # an entry for an undeclared stream is dropped, as PDDLStream drops it (issue 12)
+    assert "sample-grasp" not in sp.check_stream_map({**full, "sample-grasp": fn})
     with pytest.raises(StreamError, match="is not callable"):
         sp.check_stream_map({**full, "distance": 3.0})
 

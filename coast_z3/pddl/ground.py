@@ -199,6 +199,8 @@ class _Schema:
     # predicates of the precondition's positive atoms: nothing else can change its relaxed
     # truth or its bindings, so a round that reached none of them needs no new look
     depends: frozenset[str] = frozenset()
+    # the variables of a top-level existential whose atoms join too (dropped from bindings)
+    lifted: tuple[TypedName, ...] = ()
 
 
 def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Atom, ...]:
@@ -221,7 +223,15 @@ def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Con
                  effect: Effect | None, is_axiom: bool) -> _Schema:
     nnf = to_nnf(precondition)
     join_atoms = list(dict.fromkeys(c for c in _conjuncts(nnf) if isinstance(c, Atom)))
-    join = _order_join(join_atoms, parameters)
+    # ``(:derived (In ?b ?s) (exists (?p) (and (Contain ?b ?p ?s) ...)))``: the existential's
+    # atoms bind ?b ?s, which would otherwise be enumerated over all objects, squared
+    lifted: tuple[TypedName, ...] = ()
+    names = {p.name for p in parameters}
+    exists = [c for c in _conjuncts(nnf) if isinstance(c, Exists)]
+    if exists and not {v.name for v in exists[0].variables} & names:
+        lifted = exists[0].variables
+        join_atoms += [c for c in _conjuncts(exists[0].body) if isinstance(c, Atom)]
+    join = _order_join(join_atoms, parameters + lifted)
     covered = {t for atom in join for t in atom.args}
     free = tuple(p for p in parameters if p.name not in covered)
     entries: list[_EffectEntry] = []
@@ -229,7 +239,7 @@ def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Con
     if effect is not None:
         _flatten_effect(effect, (), (), entries, costs)
     return _Schema(name, parameters, nnf, join, free, tuple(entries), tuple(costs), is_axiom,
-                   _read_positively(nnf))
+                   _read_positively(nnf), lifted)
 
 
 # --------------------------------------------------------------------------- the grounder
@@ -295,7 +305,19 @@ class _Grounder:
 
     # bindings -----------------------------------------------------------------------------
     def bindings(self, schema: _Schema) -> Iterator[dict[str, str]]:
-        types = {p.name: p.types for p in schema.parameters}
+        if not schema.lifted:
+            yield from self._bindings(schema)
+            return
+        drop, seen = {v.name for v in schema.lifted}, set()
+        for binding in self._bindings(schema):
+            projected = {k: v for k, v in binding.items() if k not in drop}
+            key = tuple(sorted(projected.items()))
+            if key not in seen:
+                seen.add(key)
+                yield projected
+
+    def _bindings(self, schema: _Schema) -> Iterator[dict[str, str]]:
+        types = {p.name: p.types for p in schema.parameters + schema.lifted}
         join = schema.join
         reached = self.reached
         by_predicate = self.by_predicate
@@ -393,6 +415,23 @@ class _Grounder:
             else:
                 yield found
 
+    def _universal(self, cond: ForAll, binding: dict[str, str]) -> Iterator[dict[str, str]]:
+        """Bindings of a universal's variables that can make its body false. A disjunct
+        ``(not (P ...))`` over a static predicate P makes the body true wherever P is false,
+        so only the bindings joining those P atoms matter: ``forall ?b2 ?p2 (imply (Pose ?b2
+        ?p2) ...)`` costs the Pose atoms, not objects squared."""
+        body = cond.body
+        disjuncts = body.operands if type(body) is Or else (body,)
+        names = {v.name for v in cond.variables}
+        guards = tuple(d.operand for d in disjuncts if type(d) is Not
+                       and type(d.operand) is Atom
+                       and d.operand.predicate not in self.fluent
+                       and d.operand.predicate not in self.derived
+                       and any(t in names for t in d.operand.args))
+        if not guards:
+            return self._quantified(cond.variables, binding)
+        return self._existential(Exists(cond.variables, And(guards)), binding)
+
     def _quantified(self, variables: tuple[TypedName, ...],
                     binding: dict[str, str]) -> Iterator[dict[str, str]]:
         domains = [self.objects_of(v.types) for v in variables]
@@ -429,7 +468,7 @@ class _Grounder:
         if kind is Exists:
             return any(self.holds(cond.body, b) for b in self._existential(cond, binding))
         if kind is ForAll:
-            return all(self.holds(cond.body, b) for b in self._quantified(cond.variables, binding))
+            return all(self.holds(cond.body, b) for b in self._universal(cond, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")
 
     # ground formulas ----------------------------------------------------------------------
@@ -460,7 +499,7 @@ class _Grounder:
             return _disjoin(self.instantiate(c, binding) for c in cond.operands)
         if kind is ForAll:
             return _conjoin(self.instantiate(cond.body, b)
-                            for b in self._quantified(cond.variables, binding))
+                            for b in self._universal(cond, binding))
         if kind is Exists:
             return _disjoin(self.instantiate(cond.body, b)
                             for b in self._existential(cond, binding))

@@ -75,6 +75,7 @@ KNOWN_UNSUPPORTED = frozenset({
 })
 _NUMERIC_COMPARISONS = frozenset({"<", "<=", ">", ">="})
 _NUMERIC_EFFECTS = frozenset({"decrease", "assign", "scale-up", "scale-down"})
+TOTAL_COST = "total-cost"
 _RESERVED = frozenset({"and", "or", "not", "imply", "exists", "forall", "when", "=", "either"})
 
 
@@ -481,10 +482,13 @@ class _DomainParser(_Parser):
             if not decl.items:
                 raise self.error(PDDLSyntaxError, decl, "empty predicate declaration")
             name = self.expect_name(decl.items[0], "a predicate name")
-            if name in self.predicates:
-                raise self.error(DuplicateName, decl, f"predicate {name!r} is declared twice")
             typed = self.parse_typed_list(decl.items[1:], variables=True, what="variable")
-            self.predicates[name] = Predicate(name, tuple(p for p, _ in typed))
+            predicate = Predicate(name, tuple(p for p, _ in typed))
+            if name in self.predicates:
+                if self.predicates[name] == predicate:
+                    continue  # the same declaration repeated: harmless (PDDLStream keeps one)
+                raise self.error(DuplicateName, decl, f"predicate {name!r} is declared twice")
+            self.predicates[name] = predicate
 
     def declare_functions(self, node: SList) -> None:
         items = node.items[1:]
@@ -629,6 +633,9 @@ class _DomainParser(_Parser):
             raise self.error(PDDLSyntaxError, flist, "empty function term")
         name = self.expect_symbol(flist.items[0], "a function name").text
         function = self.functions.get(name)
+        if function is None and name == TOTAL_COST and len(flist) == 1:
+            # PDDLStream declares (total-cost) for every domain that uses action costs
+            function = self.functions[name] = Function(name, ())
         if function is None:
             raise self.error(UndeclaredPredicate, flist, f"undeclared function {name!r}; "
                              f"declared: {_listing(self.functions)}")

@@ -308,6 +308,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                  max_failures: int = 100, attempts: int = 10, max_level: int = 3,
                  search_sample_ratio: float = 1.0, encoding: str = "timesteps",
                  timesteps: int | None = None, max_timesteps: int = 512,
+                 fail_fast: bool = False,
                  **planner_options: Any) -> RefinementResult:
     """Plan and refine ``loaded`` with COAST's loop (see the module docstring).
 
@@ -323,7 +324,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
     problem, facts = optimistic_problem(loaded, max_level)
-    samplers = _Samplers(loaded, attempts, deadline=deadline)
+    samplers = _Samplers(loaded, attempts, fail_fast, deadline=deadline)
     failures: list[RefinementFailure] = []
     tasks: dict[tuple[Block, ...], Any] = {}  # ground (SAT) or lifted (FD) per set
     horizon: dict[tuple[Block, ...], int] = {}

@@ -355,7 +355,7 @@ def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
     for step, (name, args) in enumerate(plan):
         if certified.intersection(relied_atoms(loaded.domain, name, args, states[step])):
             return step
-    return 0
+    return max(0, len(plan) - 1)  # only the goal relies on it: the step that ends the plan
 
 
 @dataclass(frozen=True, slots=True)
@@ -398,9 +398,13 @@ def _object_value(loaded: LoadedProblem, name: str) -> Any:
 
 
 def _function_value(loaded: LoadedProblem, name: str, values: list) -> float:
-    """A stream.pddl ``:function`` on real values; other functions: PDDLStream's unit 1."""
+    """A stream.pddl ``:function`` on real values; a function given a value in init
+    (``Equal(('Cost',), 2.0)``) that value; other functions: PDDLStream's unit 1."""
     if name in {f.name for f in loaded.streams.functions}:
         return float(loaded.stream_map[name](*values))
+    if loaded.numeric:
+        term = FunctionTerm(name, tuple(loaded.session.intern(v) for v in values))
+        return loaded.numeric.get(term, 1.0)
     return 1.0
 
 
@@ -439,7 +443,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
     binding queue instead (:func:`_bind_queue`)."""
     plan = [(a.name, a.args) for a in actions]
     states = _states(task, actions)
-    ordered = stream_plan(loaded.domain, plan, facts, states, priority=samplers.expected_cost)
+    ordered = stream_plan(loaded.domain, plan, facts, states, priority=samplers.expected_cost,
+                          goal=loaded.goal)
     if binding_queue:  # COAST: best-first over partial bindings, within the budget
         bindings, failed = _bind_queue(loaded, plan, states, ordered, samplers,
                                        budget_s or 0.0, {} if choice is None else choice)
@@ -467,7 +472,7 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
     failure = RefinementFailure(
         failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
                                   for x in failed.inputs),
-        step, plan[step], symbolic,
+        step, plan[step] if plan else ("", ()), symbolic,
         f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan),
         tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())))
     # the failed instance and those that made its inputs: can any of them still sample?
@@ -477,6 +482,20 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
         r.stream.name, tuple(bindings.get(x, x) for x in r.inputs), None)
         not in samplers.enumerated for r in involved)
     return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable)
+
+
+def _known_false(loaded: LoadedProblem, failed: StreamResult | None, samplers: _Samplers
+                 ) -> frozenset[Atom]:
+    """The facts of a failed test on real inputs whose evaluation is final (its sampler is
+    enumerated): they are false, whatever the plan."""
+    if failed is None or failed.stream.outputs or failed.stream.fluents or is_rule(
+            failed.stream.name):
+        return frozenset()
+    if any(loaded.session.is_optimistic(x) for x in failed.inputs):
+        return frozenset()
+    if samplers.key(failed.stream.name, failed.inputs, None) not in samplers.enumerated:
+        return frozenset()
+    return frozenset(failed.certified)
 
 
 def record_solution(stats: dict[str, Any], attempt: PlanRefinement,
@@ -513,6 +532,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     retryable = False  # a failure since the last restart that more samples could undo
     choice: dict[tuple, int] | None = None  # persistent sample choice, after a restart
     failures: list[RefinementFailure] = []
+    known_false: frozenset[Atom] = frozenset()
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
                              "optimistic_results": len(facts.results),
                              "method": method.name, "constraints_learned": 0}
@@ -580,6 +600,16 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             symbolic = attempt.failure.state
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
+            false = _known_false(loaded, attempt.failed, samplers)
+            if false:  # a test said no on real values: drop the fact, not an action
+                known_false |= false
+                problem, facts = optimistic_problem(loaded, max_level, exclude=known_false)
+                task = ground(loaded.domain, problem)
+                stats["facts_known_false"] = len(known_false)
+                continue
+            if not plan:
+                return finish(None, "unsolvable", "the goal holds only optimistically and "
+                              f"{attempt.failure.reason}")
             c = ConstraintBuilder(loaded.domain)
             name, args = plan[step]
             state_facts = [c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str)]

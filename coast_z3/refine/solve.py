@@ -15,11 +15,12 @@ from ..constraints.loader import load_constraints
 from ..constraints.model import ConstraintSet
 from ..errors import UnknownBackend
 from ..planners import backend_info
-from ..streams.language import INF, Certificate, PDDLProblem, Solution
+from ..streams.language import INF, Certificate, PDDLProblem, PlanConstraints, Solution
 from ..streams.problem import load, named_problem
 from .coast import refine_coast
-from .loop import refine
+from .loop import RefinementResult, refine
 from .methods import IncrementalMethod, VizCoastMethod
+from .plan_constraints import try_skeletons
 
 METHODS = ("incremental", "viz-coast", "coast")
 #: the paper's baseline names: a method with its planner
@@ -35,7 +36,14 @@ _PDDLSTREAM_KEYWORDS = {"max_planner_time", "unit_costs", "success_cost", "verbo
                         "max_failures", "visualize", "algorithm", "complexity_step",
                         "max_complexity", "replan_actions", "use_unique", "max_solutions",
                         "search_sampling_ratio", "postprocess", "reorder", "simultaneous",
-                        "ground_streams"}
+                        "ground_streams", "hierarchy", "max_memory", "max_effort",
+                        "temp_dir", "clean", "fail_fast", "max_restarts",
+                        "iteration_time"}
+#: PDDLStream's algorithm names (``algorithm=``, ``solve_focused`` ...) -> our methods
+ALGORITHM_METHODS = {"incremental": "incremental", "focused": "incremental",
+                     "binding": "incremental", "adaptive": "incremental"}
+#: what ``max_time=INF`` (PDDLStream's default: no limit) means here
+NO_LIMIT_S = 3600.0
 
 
 def _planner_name(planner: str, stats: dict[str, Any]) -> str:
@@ -49,11 +57,12 @@ def _planner_name(planner: str, stats: dict[str, Any]) -> str:
         raise
 
 
-def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "auto",
-          constraints: str | os.PathLike | ConstraintSet | None = None,
+def solve(problem: PDDLProblem, method: str | None = None, planner: str | None = "auto",
+          constraints: str | os.PathLike | ConstraintSet | PlanConstraints | None = None,
           max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
           feedback_size: int = 5, revise: Any = None, feedback: Any = None,
-          coast_encoding: str = "timesteps", **pddlstream_kwargs: Any) -> Solution:
+          coast_encoding: str = "timesteps", algorithm: str | None = None,
+          stream_errors: str = "raise", **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
 
     ``method`` is ``incremental``, ``viz-coast``, ``coast`` (COAST's loop and prefix blocks,
@@ -66,13 +75,36 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
 
     ``coast_encoding`` (method ``coast`` only): ``timesteps``, COAST's own auxiliary PDDL
     (timestep objects, log and fail predicates), or ``flags``, our prefix flags (no bound on
-    the plan length; see docs/architecture.md)."""
+    the plan length; see docs/architecture.md).
+
+    ``algorithm`` (PDDLStream's name) picks the method when ``method`` is not given
+    (``ALGORITHM_METHODS``). ``constraints`` may be PDDLStream's :class:`PlanConstraints`:
+    its skeletons are tried first, then ``exact=False`` lets the loop search on; ``max_cost``
+    rejects dearer plans. A stream function that raises is a :class:`StreamFunctionError`
+    naming the stream, its inputs and the traceback (``stream_errors="raise"``, as PDDLStream
+    lets the exception through); ``stream_errors="sample"`` counts it as a failed sample."""
+    if method is None:
+        if algorithm is not None and algorithm not in ALGORITHM_METHODS:
+            raise ValueError(f"unknown PDDLStream algorithm {algorithm!r}; available: "
+                             f"{', '.join(ALGORITHM_METHODS)}")
+        method = ALGORITHM_METHODS.get(algorithm or "incremental", "incremental")
+    if stream_errors not in ("raise", "sample"):
+        raise ValueError(f"stream_errors= is 'raise' or 'sample', not {stream_errors!r}")
+    if planner is None:
+        planner = "auto"
+    if max_time is None or max_time == INF:
+        max_time = NO_LIMIT_S
+    plan_constraints = None
+    if isinstance(constraints, PlanConstraints):
+        plan_constraints, constraints = constraints, None
     if method in COMBINATIONS:
         method, planner = COMBINATIONS[method]
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; available: "
                          f"{', '.join(METHODS + tuple(COMBINATIONS))}")
     stats: dict[str, Any] = {"method": method}
+    if algorithm is not None:
+        stats["algorithm"] = algorithm
     name = _planner_name(planner, stats)
     stats["planner"] = name
     unknown = sorted(set(pddlstream_kwargs) - _PDDLSTREAM_KEYWORDS)
@@ -83,7 +115,7 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
     stats["ignored_options"] = sorted(pddlstream_kwargs)
     if "max_failures" in pddlstream_kwargs:
         max_refinement_failures = int(pddlstream_kwargs["max_failures"])
-    loaded = load(problem, seed=seed)
+    loaded = load(problem, seed=seed, stream_info=pddlstream_kwargs.get("stream_info"))
     rules = None
     if isinstance(constraints, ConstraintSet):
         rules = constraints
@@ -93,7 +125,26 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
         raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
     if method != "coast" and coast_encoding != "timesteps":
         raise ValueError(f"coast_encoding= belongs to method='coast', not {method!r}")
-    if method == "coast":
+    skeleton_run = None
+    if plan_constraints is not None:
+        stats["plan_constraints"] = {"skeletons": None if plan_constraints.skeletons is None
+                                     else len(plan_constraints.skeletons),
+                                     "exact": plan_constraints.exact,
+                                     "max_cost": plan_constraints.max_cost}
+        if plan_constraints.skeletons:
+            skeleton_run = try_skeletons(loaded, plan_constraints, max_time=max_time,
+                                         max_failures=max_refinement_failures,
+                                         fail_fast=stream_errors == "raise")
+            stats.update(skeleton_run.stats)
+    if skeleton_run is not None and (skeleton_run.refined is not None
+                                     or plan_constraints.exact):
+        refined = skeleton_run.refined
+        if refined is None:
+            result = RefinementResult(None, "unsolvable", skeleton_run.reason)
+        else:
+            result = RefinementResult(refined.plan, "solved", skeleton_run.reason)
+            result.stats.update(preimage=refined.preimage, cost=refined.cost)
+    elif method == "coast":
         if rules is not None and len(rules):
             raise ValueError("method='coast' learns its own prefix blocks; it takes no "
                              "constraints file (use viz-coast)")
@@ -102,17 +153,23 @@ def solve(problem: PDDLProblem, method: str = "incremental", planner: str = "aut
                                     if o != "search_sample_ratio"]
         result = refine_coast(loaded, name, max_time=max_time,
                               max_failures=max_refinement_failures, search_sample_ratio=ratio,
-                              encoding=coast_encoding)
+                              encoding=coast_encoding, fail_fast=stream_errors == "raise")
     else:
         chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
                   else IncrementalMethod())
         result = refine(loaded, chosen, name, max_time=max_time,
-                        max_failures=max_refinement_failures, constraints=rules)
+                        max_failures=max_refinement_failures, constraints=rules,
+                        fail_fast=stream_errors == "raise")
     stats.update(result.stats)
     if "backend" in stats:  # auto: report the backend that planned
         stats["planner_requested"] = stats["planner"]
         stats["planner"] = stats.pop("backend")
     stats.update(status=result.status, reason=result.reason)
+    max_cost = INF if plan_constraints is None else plan_constraints.max_cost
+    if result.plan is not None and stats.get("cost") is not None and stats["cost"] > max_cost:
+        stats.update(status="over-max-cost", reason=f"the plan found costs {stats['cost']}, "
+                     f"more than PlanConstraints(max_cost={max_cost})")
+        return Solution(None, INF, Certificate([], []), stats)
     if result.plan is None:
         return Solution(None, INF, Certificate([], []), stats)
     all_facts = ([tuple(f) for f in problem.init] + stats.get("preimage", [])

@@ -66,6 +66,30 @@ class Solution(tuple):
         return f"Solution(plan={self[0]!r}, cost={self[1]!r}, certificate={self[2]!r})"
 
 
+#: the wildcard of a skeleton step's argument: any object
+WILD = "*"
+
+
+class PlanConstraints:
+    """PDDLStream's plan constraints: ``skeletons`` (lists of ``(action, args)`` whose
+    arguments are values, ``?x`` parameters bound consistently, or :data:`WILD`), ``exact``
+    (the plan is exactly a skeleton, not a skeleton followed by more actions) and
+    ``max_cost`` (plans costing more are not solutions). ``groups`` and ``hint`` are kept."""
+
+    def __init__(self, skeletons: Sequence | None = None, groups: dict | None = None,
+                 exact: bool = True, hint: bool = False, max_cost: float = INF) -> None:
+        self.skeletons = None if skeletons is None else [
+            list(getattr(s, "actions", s)) for s in skeletons]
+        self.groups = dict(groups or {})
+        self.exact = exact
+        self.hint = hint
+        self.max_cost = max_cost
+
+    def __repr__(self) -> str:
+        return (f"PlanConstraints(skeletons={self.skeletons!r}, exact={self.exact!r}, "
+                f"max_cost={self.max_cost!r})")
+
+
 def And(*expressions) -> tuple:
     return (AND, *expressions)
 

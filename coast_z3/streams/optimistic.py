@@ -97,11 +97,12 @@ def rule_streams(streams: StreamPDDL) -> tuple[StreamDecl, ...]:
 def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                 max_level: int = 3, max_results: int = 5000,
                 copies: dict[tuple[str, tuple[str, ...]], int] | None = None,
-                names: dict[tuple[str, tuple[str, ...], int], tuple[str, ...]] | None = None
-                ) -> OptimisticFacts:
+                names: dict[tuple[str, tuple[str, ...], int], tuple[str, ...]] | None = None,
+                exclude: frozenset[Atom] = frozenset()) -> OptimisticFacts:
     """Optimistic stream results up to ``max_level`` rounds (and at most ``max_results``).
     ``copies`` asks for several optimistic output sets of an instance; ``names`` keeps the
-    optimistic objects of each (instance, copy) stable across calls."""
+    optimistic objects of each (instance, copy) stable across calls. ``exclude``: facts known
+    false (a test evaluated on real values said no): no test result asserts them."""
     copies = copies or {}
     names = {} if names is None else names
     facts: set[Atom] = set(init)
@@ -133,6 +134,8 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                     full = dict(binding)
                     full.update(zip(stream.outputs, outputs))
                     certified = tuple(_substitute(a, full) for a in stream.certified)
+                    if exclude and not stream.outputs and exclude.issuperset(certified):
+                        continue
                     new_results.append(StreamResult(stream, inputs, outputs, certified,
                                                     domain, level, copy))
                 if len(results) + len(new_results) >= max_results:
@@ -209,7 +212,8 @@ class _DerivedSupport:
             self.walk(cond.consequent, binding, positive, out, depth)
         elif isinstance(cond, (Exists, ForAll)):
             body = cond.body
-            conjuncts = list(body.operands) if isinstance(body, And) else [body]
+            guard = body.antecedent if isinstance(body, Imply) else body  # forall-imply
+            conjuncts = list(guard.operands) if isinstance(guard, And) else [guard]
             joinable = [c for c in conjuncts if isinstance(c, Atom)
                         and c.predicate not in self.axioms]
             names = {v.name for v in cond.variables}
@@ -240,17 +244,25 @@ def relied_atoms(domain: Domain, name: str, args: Sequence[str],
 def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
                 optimistic: OptimisticFacts,
                 states: Sequence[set[Atom]] | None = None,
-                priority: Callable[[StreamResult], Any] | None = None) -> list[StreamResult]:
+                priority: Callable[[StreamResult], Any] | None = None,
+                goal: Condition | None = None) -> list[StreamResult]:
     """The stream results a task plan relies on, each after the results it depends on.
     With ``states`` (the facts true before each step, static and certified ones included),
     preconditions over derived predicates contribute the certified facts they rely on.
     ``priority`` orders the results where dependencies leave a choice (smallest first, its
-    producers just before it), as COAST orders by expected cost so that failures come early."""
+    producers just before it), as COAST orders by expected cost so that failures come early.
+    ``goal``: what the goal relies on after the last step joins the stream plan too (a goal
+    ``(In b r)`` derived from ``(Contain b p r)`` needs the result that certifies it)."""
     needed: dict[tuple[str, tuple[str, ...], int], StreamResult] = {}
     stack: list[Atom] = []
     for step, (name, args) in enumerate(plan):
         stack.extend(relied_atoms(domain, name, args,
                                   None if states is None else states[step]))
+    if goal is not None:
+        if states is not None and len(states) > len(plan) and domain.axioms:
+            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, stack)
+        else:
+            _condition_atoms(goal, {}, stack)
     while stack:
         atom = stack.pop()
         result = optimistic.certified_by.get(atom)

@@ -9,6 +9,7 @@ PDDLStream makes is made here, with the file, line and column of the offending t
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -94,9 +95,11 @@ class StreamPDDL:
                 raise StreamError(f"stream_map[{decl.name!r}] is not callable",
                                   filename=self.filename, line=decl.line)
         unknown = sorted(set(by_name) - set(self.external_names()))
-        if unknown:
-            raise StreamError(f"stream_map has entries for undeclared stream(s) "
-                              f"{', '.join(unknown)}", filename=self.filename)
+        if unknown:  # PDDLStream ignores them too (examples share one map across files)
+            logging.getLogger(__name__).warning(
+                "stream_map entries for undeclared streams are ignored: %s", ", ".join(unknown))
+            for name in unknown:
+                del by_name[name]
         return by_name
 
 

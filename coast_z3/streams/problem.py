@@ -4,8 +4,9 @@ and the optimistic task the planner sees.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import StreamError
@@ -17,6 +18,7 @@ from ..pddl.model import (
     Equal,
     Exists,
     ForAll,
+    FunctionTerm,
     Imply,
     Not,
     Or,
@@ -29,6 +31,9 @@ from .optimistic import OptimisticFacts, instantiate
 from .parser import StreamPDDL, parse_stream_pddl
 from .session import Session
 
+LOG = logging.getLogger(__name__)
+TOTAL_COST = "total-cost"
+
 
 @dataclass
 class LoadedProblem:
@@ -38,6 +43,8 @@ class LoadedProblem:
     init: frozenset[Atom]
     goal: Condition
     session: Session
+    #: numeric init values, ``Equal(('Cost',), 1.0)``: function term over objects -> value
+    numeric: dict[FunctionTerm, float] = field(default_factory=dict)
 
 
 def _atom(fact: Sequence[Any], session: Session, parameters: set[str]) -> Atom:
@@ -158,8 +165,69 @@ def externalize_predicates(domain: Domain, streams: StreamPDDL, stream_map: dict
     return new_domain, replace(streams, streams=streams.streams + tests, predicates=()), new_map
 
 
-def load(problem: PDDLProblem, seed: int = 0) -> LoadedProblem:
-    """Parse the domain and streams, intern the init facts, check the stream map."""
+def _numeric(fact: Sequence[Any], session: Session) -> tuple[FunctionTerm, float] | None:
+    """``('=', (function, args...), value)`` as a function value (None for a fact that is not
+    one). PDDLStream reads these as function values, never as objects or atoms."""
+    if not (isinstance(fact, (tuple, list)) and len(fact) == 3 and fact[0] == "="):
+        return None
+    head, value = fact[1], fact[2]
+    if not isinstance(head, (tuple, list)) or not head:
+        raise StreamError(f"a numeric init fact is ('=', (function, arg...), value), got "
+                          f"{tuple(fact)!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise StreamError(f"the value of {tuple(head)!r} in init is not a number: "
+                          f"{value!r}") from None
+    name = str(head[0]).lower()
+    return FunctionTerm(name, tuple(session.intern(a) for a in head[1:])), number
+
+
+def _debug_stream_map(mode: str, streams: StreamPDDL, info: dict[str, Any]) -> dict[str, Any]:
+    """PDDLStream's ``stream_map=DEBUG`` / ``SHARED_DEBUG``: no user function is called;
+    each stream yields one tuple of placeholder values (fresh per instance, or one per
+    stream output with ``SHARED_DEBUG``), tests hold, functions take their ``opt_fn`` value
+    (1 without one) and external predicates are false (the optimistic assumption)."""
+    from .generator import from_fn
+
+    shared: dict[tuple[str, str], Any] = {}
+
+    def placeholder(stream: str, output: str, inputs: tuple) -> Any:
+        if mode == "shared_debug":
+            return shared.setdefault((stream, output), _Placeholder(stream, output, None))
+        return _Placeholder(stream, output, inputs)
+
+    mapping: dict[str, Any] = {}
+    for decl in streams.streams:
+        mapping[decl.name] = from_fn(
+            lambda *a, _d=decl, **k: tuple(placeholder(_d.name, o, a) for o in _d.outputs))
+    for function in streams.functions:
+        opt = getattr(info.get(function.name), "opt_fn", None)
+        mapping[function.name] = opt if callable(opt) else (lambda *a, **k: 1.0)
+    for predicate in streams.predicates:
+        mapping[predicate.name] = lambda *a, **k: False
+    return mapping
+
+
+class _Placeholder:
+    """A debug stream's output value: stands for what the stream would produce."""
+
+    __slots__ = ("inputs", "output", "stream")
+
+    def __init__(self, stream: str, output: str, inputs: tuple | None) -> None:
+        self.stream, self.output, self.inputs = stream, output, inputs
+
+    def __repr__(self) -> str:
+        return f"{'&' if self.inputs is None else '@'}{self.output.lstrip('?')}"
+
+
+def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None = None
+         ) -> LoadedProblem:
+    """Parse the domain and streams, intern the init facts, check the stream map.
+
+    As PDDLStream does: numeric init facts become function values; init facts over
+    predicates neither the domain nor a stream mentions, and ``stream_map`` entries for
+    undeclared streams, are logged as warnings and ignored."""
     domain = parse_domain(problem.domain_pddl, "domain.pddl")
     texts = problem.stream_pddl
     if texts is None:
@@ -174,12 +242,36 @@ def load(problem: PDDLProblem, seed: int = 0) -> LoadedProblem:
                          tuple(x for p in parsed for x in p.predicates),
                          tuple(r for p in parsed for r in p.rules),
                          parsed[0].filename if parsed else None)
-    stream_map = streams.check_stream_map(problem.stream_map or {})
+    raw_map = problem.stream_map
+    if isinstance(raw_map, str):
+        from .info import DEBUG_MODES
+
+        if raw_map not in DEBUG_MODES:
+            raise StreamError(f"stream_map is a dict or one of {', '.join(DEBUG_MODES)}, "
+                              f"got {raw_map!r}")
+        raw_map = _debug_stream_map(raw_map, streams, stream_info or {})
+    stream_map = streams.check_stream_map(raw_map or {})
     domain, streams, stream_map = externalize_predicates(domain, streams, stream_map)
     session = Session(seed, problem.constant_map)
-    init = frozenset(_atom(f, session, set()) for f in problem.init)
+    numeric: dict[FunctionTerm, float] = {}
+    facts = []
+    for fact in problem.init:
+        value = _numeric(fact, session)
+        if value is None:
+            facts.append(_atom(fact, session, set()))
+        elif value[0].name != TOTAL_COST:  # (total-cost) starts at 0 whatever init says
+            numeric[value[0]] = value[1]
+    known = {p.name for p in domain.predicates} | {
+        a.predicate for s in (*streams.streams, *streams.rules)
+        for a in (*s.domain, *s.certified)}
+    unknown = sorted({a.predicate for a in facts} - known)
+    if unknown:
+        LOG.warning("init facts over predicates the domain does not declare are ignored: %s",
+                    ", ".join(unknown))
+        facts = [a for a in facts if a.predicate in known]
+    init = frozenset(facts)
     goal = formula(problem.goal, session)
-    return LoadedProblem(domain, streams, stream_map, init, goal, session)
+    return LoadedProblem(domain, streams, stream_map, init, goal, session, numeric)
 
 
 def named_problem(loaded: LoadedProblem) -> Problem:
@@ -205,13 +297,17 @@ def problem_pddl(loaded: LoadedProblem, name: str = "example") -> str:
     return "\n".join(legend + [problem_to_pddl(problem)])
 
 
-def optimistic_problem(loaded: LoadedProblem, max_level: int = 3, copies=None, names=None
+def optimistic_problem(loaded: LoadedProblem, max_level: int = 3, copies=None, names=None,
+                       exclude: frozenset[Atom] = frozenset()
                        ) -> tuple[Problem, OptimisticFacts]:
-    """The classical problem over the initial facts plus every optimistic certified fact."""
+    """The classical problem over the initial facts plus every optimistic certified fact
+    (but the ``exclude``d ones: tests known to be false on real values)."""
     facts = instantiate(loaded.streams, loaded.init, loaded.session, max_level,
-                        copies=copies, names=names)
+                        copies=copies, names=names, exclude=exclude)
     objects = tuple(TypedName(name) for name in loaded.session.objects()
                     if name not in {c.name for c in loaded.domain.constants})
+    declared = {p.name for p in loaded.domain.predicates}  # stream-only facts stay out
     problem = Problem("optimistic", loaded.domain.name, objects,
-                      tuple(sorted(facts.facts, key=str)), goal=loaded.goal)
+                      tuple(sorted((f for f in facts.facts if f.predicate in declared),
+                                   key=str)), goal=loaded.goal)
     return problem, facts

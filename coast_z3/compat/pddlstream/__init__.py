@@ -16,8 +16,12 @@ import importlib
 import sys
 
 MODULES = ("algorithms", "algorithms.meta", "algorithms.focused", "algorithms.incremental",
+           "algorithms.constraints", "algorithms.downward", "algorithms.search",
+           "algorithms.instantiate_task", "algorithms.instantiation", "algorithms.refinement",
+           "algorithms.visualization",
            "language", "language.constants", "language.generator", "language.stream",
-           "language.function", "utils")
+           "language.function", "language.external", "language.exogenous", "language.object",
+           "language.temporal", "language.optimizer", "language.statistics", "utils")
 
 
 def alias(force: bool = False) -> None:

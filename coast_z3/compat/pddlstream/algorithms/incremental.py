@@ -1,10 +1,11 @@
-"""``pddlstream.algorithms.incremental``."""
+"""``pddlstream.algorithms.incremental``: ``solve_incremental`` is our ``incremental`` method."""
 
 from coast_z3.refine.solve import solve
 
 
 def solve_incremental(problem, **kwargs):
-    return solve(problem, method="incremental", **kwargs)
+    kwargs.setdefault("algorithm", "incremental")
+    return solve(problem, **kwargs)
 
 
 __all__ = ["solve_incremental"]

@@ -1,3 +1,23 @@
-"""``pddlstream.language.function``."""
+"""``pddlstream.language.function``: ``FunctionInfo``, ``PredicateInfo``, ``add_opt_function``."""
 
-from coast_z3.streams.info import FunctionInfo  # noqa: F401
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from coast_z3.streams.info import FunctionInfo, PredicateInfo  # noqa: F401
+
+
+def add_opt_function(name: str, base_fn: Callable, stream_map: dict, stream_info: dict,
+                     constant: float = 0.0, coefficient: float = 1.0,
+                     **info_kwargs: Any) -> None:
+    """Register ``name`` as ``constant + coefficient * base_fn(...)`` with that optimistic
+    value too (PDDLStream's helper for cost functions)."""
+    def fn(*args):
+        return constant + coefficient * base_fn(*args)
+
+    stream_map[name] = fn
+    stream_info[name] = FunctionInfo(opt_fn=fn, **info_kwargs)
+
+
+__all__ = ["FunctionInfo", "PredicateInfo", "add_opt_function"]

@@ -1,0 +1,3 @@
+"""``pddlstream.algorithms.instantiation``: PDDLStream's instantiation switch (no effect here)."""
+
+USE_RELATION = False

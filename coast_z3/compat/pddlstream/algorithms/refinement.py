@@ -1,0 +1,3 @@
+"""``pddlstream.algorithms.refinement``: PDDLStream's refinement switch (no effect here)."""
+
+CONSTRAIN_PLANS = False
