@@ -114,7 +114,8 @@ def test_solve_options_are_checked():
     with pytest.raises(TypeError, match="unexpected keyword.*colour"):
         coast_z3.solve(p, colour="red")
     solution = coast_z3.solve(p, planner="ff-astar", max_time=30)  # PDDLStream's FD names
-    assert solution.stats["planner"] == "fd" and solution.stats["planner_mapped_from"]
+    assert solution.stats["planner_requested"] == "auto" and \
+        solution.stats["planner_mapped_from"] == "ff-astar"
     assert solution.plan is not None
 
 

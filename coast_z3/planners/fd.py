@@ -118,6 +118,11 @@ class FastDownwardPlanner:
             raise PlannerError("the Fast Downward backend needs the lifted domain and problem "
                                "the task was ground from (use coast_z3.pddl.ground)")
         domain, problem = task.domain, task.problem
+        if not problem.uses_action_costs:
+            # no metric: unit costs. Fast Downward would still read each cost term as a
+            # precondition that its value is given, and drop every action whose term has
+            # none (PDDLStream's (Dist ?q1 ?q2) on optimistic confs), so leave them out
+            domain = _without_costs(domain)
         if constraints is not None and len(constraints):
             domain, problem = compile_to_pddl(constraints, domain, problem)
         lifted = self.solve_lifted(domain, problem, deadline=deadline)
@@ -178,6 +183,27 @@ class FastDownwardPlanner:
         tail = "\n".join(output.strip().splitlines()[-8:])
         return LiftedPlan(PlanStatus.ERROR, None, f"Fast Downward failed (exit {returncode}): "
                           f"{tail}", stats)
+
+
+def _strip_costs(effect):
+    from ..pddl.model import AndEffect, ForAllEffect, IncreaseCost, When
+
+    if isinstance(effect, AndEffect):
+        return AndEffect(tuple(_strip_costs(e) for e in effect.effects
+                               if not isinstance(e, IncreaseCost)))
+    if isinstance(effect, When):
+        return When(effect.condition, _strip_costs(effect.effect))
+    if isinstance(effect, ForAllEffect):
+        return ForAllEffect(effect.variables, _strip_costs(effect.effect))
+    return AndEffect(()) if isinstance(effect, IncreaseCost) else effect
+
+
+def _without_costs(domain: Domain) -> Domain:
+    """``domain`` with its ``(increase (total-cost) ...)`` effects removed."""
+    from dataclasses import replace
+
+    return replace(domain, actions=tuple(replace(a, effect=_strip_costs(a.effect))
+                                         for a in domain.actions))
 
 
 @dataclass(frozen=True)

@@ -523,7 +523,8 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     first plan on."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
-    problem, facts = optimistic_problem(loaded, max_level)
+    names: dict = {}  # the optimistic objects of each instance, stable across re-instantiation
+    problem, facts = optimistic_problem(loaded, max_level, names=names)
     task = ground(loaded.domain, problem)
     task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts, fail_fast, deadline)
@@ -603,7 +604,8 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             false = _known_false(loaded, attempt.failed, samplers)
             if false:  # a test said no on real values: drop the fact, not an action
                 known_false |= false
-                problem, facts = optimistic_problem(loaded, max_level, exclude=known_false)
+                problem, facts = optimistic_problem(loaded, max_level, names=names,
+                                                    exclude=known_false)
                 task = ground(loaded.domain, problem)
                 stats["facts_known_false"] = len(known_false)
                 continue

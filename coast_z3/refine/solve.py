@@ -52,8 +52,12 @@ def _planner_name(planner: str, stats: dict[str, Any]) -> str:
         return planner
     except UnknownBackend:
         if planner in FD_SEARCH_NAMES:
+            # PDDLStream's Fast Downward searches pick the search, not the program: here the
+            # default backend plans (on PDDLStream's examples the SAT backends plan the
+            # optimistic tasks in well under a second where Fast Downward, grounding their
+            # quantified preconditions and axioms itself, takes tens; planner="fd" asks for it)
             stats["planner_mapped_from"] = planner
-            return "fd-lama" if planner.startswith("lama") else "fd"
+            return "auto"
         raise
 
 

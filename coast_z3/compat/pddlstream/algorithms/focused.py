@@ -1,7 +1,7 @@
 """``pddlstream.algorithms.focused``: the focused entry points, each ``solve`` with its
 algorithm name (mapped to a coast-z3 method, docs/pddlstream.md)."""
 
-from coast_z3.refine.solve import solve
+from .meta import solve
 
 
 def solve_focused(problem, **kwargs):

@@ -1,6 +1,6 @@
 """``pddlstream.algorithms.incremental``: ``solve_incremental`` is our ``incremental`` method."""
 
-from coast_z3.refine.solve import solve
+from .meta import solve
 
 
 def solve_incremental(problem, **kwargs):

@@ -8,12 +8,25 @@ runs unchanged.
 from __future__ import annotations
 
 import argparse
+import time
+from typing import Any
 
-from coast_z3.refine.solve import ALGORITHM_METHODS, solve  # noqa: F401
+from coast_z3.refine import solve as _core
+from coast_z3.refine.solve import ALGORITHM_METHODS  # noqa: F401
+
+from .common import record
 
 FOCUSED_ALGORITHMS = ["focused", "binding", "adaptive"]
 ALGORITHMS = ["incremental"] + FOCUSED_ALGORITHMS
 DEFAULT_ALGORITHM = "adaptive"
+
+
+def solve(problem, **kwargs: Any):
+    """coast-z3's ``solve`` (``coast_z3.refine.solve``), also filling ``common.SOLUTIONS``."""
+    start = time.perf_counter()
+    solution = _core.solve(problem, **kwargs)
+    record(solution.plan, solution.cost, time.perf_counter() - start)
+    return solution
 
 
 def create_parser(default_algorithm: str = DEFAULT_ALGORITHM) -> argparse.ArgumentParser:

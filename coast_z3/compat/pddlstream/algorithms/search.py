@@ -1,7 +1,7 @@
 """``pddlstream.algorithms.search``: ``solve_from_pddl`` plans a classical PDDL problem.
 
 It parses both texts, grounds them and asks a coast-z3 backend (``planner=``: a backend name
-or one of PDDLStream's Fast Downward search names, mapped as ``solve`` maps them); returns
+or one of PDDLStream's Fast Downward search names: the default backend, as in ``solve``); returns
 ``(plan, cost)`` with the plan as ``(name, args)`` pairs, or ``(None, inf)``."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def _backend(planner: str | None) -> str:
         return planner
     except UnknownBackend:
         if planner in FD_SEARCH_NAMES:
-            return "fd"
+            return "auto"  # as solve() maps PDDLStream's Fast Downward search names
         raise
 
 
