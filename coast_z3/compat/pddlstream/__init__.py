@@ -16,7 +16,8 @@ import importlib
 import sys
 
 MODULES = ("algorithms", "algorithms.meta", "algorithms.focused", "algorithms.incremental",
-           "algorithms.common", "algorithms.constraints", "algorithms.downward", "algorithms.search",
+           "algorithms.common", "algorithms.constraints", "algorithms.downward",
+           "algorithms.search",
            "algorithms.instantiate_task", "algorithms.instantiation", "algorithms.refinement",
            "algorithms.visualization",
            "language", "language.constants", "language.generator", "language.stream",
