@@ -427,6 +427,24 @@ def _index(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- parser
 
 
+def cmd_example(args: argparse.Namespace) -> int:
+    """Write a classical example problem: the files the README's commands use."""
+    from .domains import classical
+
+    if args.name not in classical.DOMAINS:
+        raise CoastZ3Error(f"unknown example {args.name!r}; choose from "
+                           f"{', '.join(classical.DOMAINS)}")
+    try:
+        written = classical.write_example(args.name, args.out, args.size, args.seed)
+    except ValueError as error:  # a size the generator refuses
+        raise CoastZ3Error(f"example {args.name}: {error}") from None
+    except OSError as error:
+        raise CoastZ3Error(f"cannot write {args.out}: {error.strerror}") from None
+    _emit(args, {"status": "ok", "files": [str(p) for p in written]},
+          "\n".join(f"wrote {p}" for p in written))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="coast-z3",
@@ -547,6 +565,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list-backends", help="the task-planner backends and their features")
     common(p)
     p.set_defaults(func=cmd_list_backends)
+
+    p = sub.add_parser("example", help="write a small classical problem (domain.pddl, "
+                                       "problem.pddl) to try plan and validate on")
+    p.add_argument("name", help="blocksworld, gripper, logistics, briefcase, warehouse or shelf")
+    p.add_argument("--size", type=int, default=None,
+                   help="blocks, balls, cities, locations or zones (a small default)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=".", metavar="DIR", help="folder to write (default: here)")
+    common(p)
+    p.set_defaults(func=cmd_example)
     return parser
 
 

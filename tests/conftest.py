@@ -44,3 +44,17 @@ TOY_STREAMS = """(define (stream toy)
     :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
   (:stream inverse-kinematics :inputs (?b ?p) :domain (Pose ?b ?p)
     :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?p ?q))))"""
+
+
+def pytest_terminal_summary(terminalreporter):
+    """How many documentation snippets tests/test_docs.py ran and skipped (and why)."""
+    import sys
+
+    docs = sys.modules.get("test_docs")
+    if docs is None or not docs.SEEN:
+        return
+    ran = [s for s in docs.SEEN if s[1] == "ran"]
+    skipped = [s for s in docs.SEEN if s[1] == "skipped"]
+    terminalreporter.write_line(f"docs snippets: {len(ran)} ran, {len(skipped)} skipped")
+    for where, _, reason in skipped:
+        terminalreporter.write_line(f"  skipped {where}: {reason}")

@@ -270,3 +270,22 @@ def test_solve_with_coast_reports_the_backend(capsys):
     assert main(["solve", "--problem", "2", "--method", "coast+z3", "--coast-encoding", "flags",
                  "--json"]) == 0
     assert _json(capsys)["stats"]["coast_encoding"] == "flags"
+
+
+def test_example_writes_files_that_plan_and_validate(capsys, tmp_path):
+    assert main(["example", "shelf", "--size", "5", "--out", str(tmp_path)]) == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"domain.pddl", "problem.pddl",
+                                                    "shelf_rules.py"}
+    capsys.readouterr()
+    assert main(["plan", str(tmp_path / "domain.pddl"), str(tmp_path / "problem.pddl"),
+                 "--constraints", str(tmp_path / "shelf_rules.py"), "--json"]) == 0
+    assert _json(capsys)["status"] == "solved"
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["example", "sokoban"], "unknown example 'sokoban'"),
+    (["example", "shelf", "--size", "40"], "between 1 and 11 blocks"),
+])
+def test_example_bad_input_exit_2(capsys, argv, message, tmp_path):
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err

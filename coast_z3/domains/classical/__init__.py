@@ -216,3 +216,33 @@ def _problem(name: str, domain: str, objects: str, init: list[str], goal: list[s
         lines.append("  (:metric minimize (total-cost))")
     lines.append(")")
     return "\n".join(lines) + "\n"
+
+
+#: the size argument each generator takes first, and a small default for ``write_example``
+EXAMPLE_SIZES = {"blocksworld": ("blocks", 4), "gripper": ("balls", 4),
+                 "logistics": ("cities", 2), "briefcase": ("locations", 3),
+                 "warehouse": ("zones", 3), "shelf": ("blocks", 6)}
+
+
+def write_example(name: str, folder, size: int | None = None, seed: int = 0) -> list:
+    """Write ``domain.pddl`` and ``problem.pddl`` of a classical domain into ``folder`` (and,
+    for ``shelf``, its corridor constraints as ``shelf_rules.py``): the files the README's
+    ``plan``, ``validate`` and constraint examples use. Returns the paths written."""
+    from pathlib import Path
+
+    if name not in DOMAINS:
+        raise KeyError(f"unknown classical domain {name!r}; known: {', '.join(DOMAINS)}")
+    size = EXAMPLE_SIZES[name][1] if size is None else size
+    generators = {"blocksworld": blocksworld, "gripper": gripper,
+                  "logistics": lambda n, s: logistics(n, 2, seed=s),
+                  "briefcase": lambda n, s: briefcase(n, 2, s),
+                  "warehouse": lambda n, s: warehouse(n, 3, seed=s), "shelf": shelf}
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [out / "domain.pddl", out / "problem.pddl"]
+    written[0].write_text(domain_text(name), encoding="utf-8")
+    written[1].write_text(generators[name](size, seed), encoding="utf-8")
+    if name == "shelf":
+        written.append(out / "shelf_rules.py")
+        written[-1].write_text(SHELF_CORRIDOR, encoding="utf-8")
+    return written
