@@ -484,6 +484,16 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
     return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable)
 
 
+def _goal_only(loaded: LoadedProblem, plan, failed: StreamResult | None,
+               states: list[set[Atom]]) -> bool:
+    """Whether only the goal, no step's precondition, relies on what ``failed`` certifies."""
+    if failed is None:
+        return False
+    certified = set(failed.certified)
+    return not any(certified.intersection(relied_atoms(loaded.domain, name, args, states[i]))
+                   for i, (name, args) in enumerate(plan))
+
+
 def _known_false(loaded: LoadedProblem, failed: StreamResult | None, samplers: _Samplers
                  ) -> frozenset[Atom]:
     """The facts of a failed test on real inputs whose evaluation is final (its sampler is
@@ -517,14 +527,18 @@ def refine_incremental(loaded: LoadedProblem, planner: str = "auto",
 def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
            max_time: float = 60.0, max_failures: int = 100, attempts: int = 10,
            max_level: int = 3, constraints: ConstraintSet | None = None,
-           fail_fast: bool = False, **planner_options: Any) -> RefinementResult:
+           fail_fast: bool = False, max_levels: int = 12,
+           **planner_options: Any) -> RefinementResult:
     """Plan and refine ``loaded``; ``method`` turns each refinement failure into constraints.
     ``constraints`` (over the domain's predicates and the problem's objects) hold from the
-    first plan on."""
+    first plan on. When no optimistic plan is left and the last instantiation level still
+    made new results, one more level is instantiated (up to ``max_levels``), as PDDLStream
+    raises its complexity bound: a goal five increments away needs five levels."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
     names: dict = {}  # the optimistic objects of each instance, stable across re-instantiation
-    problem, facts = optimistic_problem(loaded, max_level, names=names)
+    level = max_level
+    problem, facts = optimistic_problem(loaded, level, names=names)
     task = ground(loaded.domain, problem)
     task_planner = create_planner(planner, **planner_options)
     samplers = _Samplers(loaded, attempts, fail_fast, deadline)
@@ -534,6 +548,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     choice: dict[tuple, int] | None = None  # persistent sample choice, after a restart
     failures: list[RefinementFailure] = []
     known_false: frozenset[Atom] = frozenset()
+    goal_retries: dict[tuple, int] = {}  # symbolic plan -> goal-only failures resampled
     stats: dict[str, Any] = {"planner_calls": 0, "planning_time_s": 0.0,
                              "optimistic_results": len(facts.results),
                              "method": method.name, "constraints_learned": 0}
@@ -587,6 +602,14 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                     stats["restarts"] = stats.get("restarts", 0) + 1
                     retryable = False
                     continue
+                if planned.status.json_status == "unsolvable" and level < max_levels and \
+                        any(r.level == level - 1 for r in facts.results):
+                    level += 1  # the instantiation was cut at its level bound: go deeper
+                    problem, facts = optimistic_problem(loaded, level, names=names,
+                                                        exclude=known_false)
+                    task = ground(loaded.domain, problem)
+                    stats["max_level"] = level
+                    continue
                 return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
@@ -604,7 +627,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             false = _known_false(loaded, attempt.failed, samplers)
             if false:  # a test said no on real values: drop the fact, not an action
                 known_false |= false
-                problem, facts = optimistic_problem(loaded, max_level, names=names,
+                problem, facts = optimistic_problem(loaded, level, names=names,
                                                     exclude=known_false)
                 task = ground(loaded.domain, problem)
                 stats["facts_known_false"] = len(known_false)
@@ -612,6 +635,13 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             if not plan:
                 return finish(None, "unsolvable", "the goal holds only optimistically and "
                               f"{attempt.failure.reason}")
+            if attempt.retryable and goal_retries.get(tuple(plan), 0) < 3 and \
+                    _goal_only(loaded, plan, attempt.failed, _states(task, planned.plan)):
+                # no action relies on it, only the goal: blocking the last step would also
+                # block every longer plan through that state; sample on first
+                goal_retries[tuple(plan)] = goal_retries.get(tuple(plan), 0) + 1
+                choice = {} if choice is None else choice
+                continue
             c = ConstraintBuilder(loaded.domain)
             name, args = plan[step]
             state_facts = [c.fact(a.predicate, *a.args) for a in sorted(symbolic, key=str)]

@@ -259,7 +259,7 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
         stack.extend(relied_atoms(domain, name, args,
                                   None if states is None else states[step]))
     if goal is not None:
-        if states is not None and len(states) > len(plan) and domain.axioms:
+        if states is not None and len(states) > len(plan):
             _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, stack)
         else:
             _condition_atoms(goal, {}, stack)
