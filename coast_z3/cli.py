@@ -541,10 +541,22 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.set_defaults(func=cmd_render)
 
+    p = sub.add_parser("pddlstream", help="run an unchanged PDDLStream script on coast-z3")
+    p.add_argument("script", help="the script (its pddlstream imports are served by coast-z3)")
+    p.add_argument("script_args", nargs=argparse.REMAINDER, help="the script's own arguments")
+    p.set_defaults(func=cmd_pddlstream)
+
     p = sub.add_parser("list-backends", help="the task-planner backends and their features")
     common(p)
     p.set_defaults(func=cmd_list_backends)
     return parser
+
+
+def cmd_pddlstream(args: argparse.Namespace) -> int:
+    """The script's own exit status (print_solution says whether it solved)."""
+    from .compat.pddlstream.run import run_script
+
+    return run_script(args.script, args.script_args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

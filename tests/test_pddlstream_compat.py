@@ -228,3 +228,51 @@ def test_solve_from_pddl_plans_classical_pddl(aliased):
     problem = "(define (problem p) (:domain s) (:init (a)) (:goal (b)))"
     plan, cost = solve_from_pddl(domain, problem, planner="ff-astar")
     assert plan == [("go", ())] and cost == 1.0
+
+
+SCRIPT = '''
+from pddlstream.algorithms.meta import solve, create_parser
+from pddlstream.language.constants import PDDLProblem, print_solution, Equal
+from pddlstream.language.generator import from_fn, from_test
+import sys
+
+DOMAIN = {domain!r}
+STREAMS = {streams!r}
+
+parser = create_parser()
+parser.add_argument("-g", "--good", type=int, default=3)
+args = parser.parse_args()
+problem = PDDLProblem(DOMAIN, {{}}, STREAMS,
+                      {{"sample-pos": from_fn(lambda a: (a + 1,)),
+                        "test-good": from_test(lambda p: p >= args.good)}},
+                      [("Pos", 0), ("At", 0), Equal(("Cost",), 1)], ("Reached",))
+solution = solve(problem, algorithm=args.algorithm, unit_costs=args.unit, max_time=60)
+print_solution(solution)
+print("argv", sys.argv[1:])
+'''
+
+
+def test_the_pddlstream_command_runs_an_unchanged_script(aliased, tmp_path, capsys):
+    from coast_z3.cli import main
+
+    script = tmp_path / "run.py"
+    script.write_text(SCRIPT.format(domain=DOMAIN, streams=STREAMS))
+    assert main(["pddlstream", str(script), "-a", "incremental", "-g", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "Solved: True" in out and "argv ['-a', 'incremental', '-g', '2']" in out
+    assert main(["pddlstream", str(tmp_path / "missing.py")]) == 2
+    assert "no such script" in capsys.readouterr().err
+    assert main(["pddlstream", str(script), "-a", "astar"]) == 2  # the script's argparse
+
+
+def test_python_dash_m_entry_point(tmp_path):
+    import os
+    import subprocess
+
+    script = tmp_path / "run.py"
+    script.write_text(SCRIPT.format(domain=DOMAIN, streams=STREAMS))
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(coast_z3.__file__)))
+    done = subprocess.run([sys.executable, "-m", "coast_z3.compat.pddlstream", str(script)],
+                          capture_output=True, text=True, env=env, timeout=120, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Solved: True" in done.stdout
