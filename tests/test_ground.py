@@ -1,5 +1,6 @@
 """Grounding: compared with a brute-force grounder, and with the lifted semantics state by state."""
 
+import dataclasses
 import itertools
 import random
 import time
@@ -327,3 +328,47 @@ def test_the_validator_tries_an_axiom_on_the_atoms_inside_its_exists(monkeypatch
     assert not derived  # optimistically every pose is collision-free
     objects = len(problem.objects) + len(domain.constants)
     assert len(tried) < objects  # was objects squared: every (?b, ?p) pair
+
+
+IMPLY_DOMAIN = """(define (domain imply-guard) (:requirements :strips :adl)
+  (:predicates (pose ?b ?p) (atpose ?b ?p) (cfree ?b ?p ?b2 ?p2) (holding ?b) (free))
+  (:action place :parameters (?b ?p)
+    :precondition (and (holding ?b) (pose ?b ?p)
+                       (forall (?b2 ?p2) (imply (and (pose ?b2 ?p2) (atpose ?b2 ?p2))
+                                                (cfree ?b ?p ?b2 ?p2))))
+    :effect (and (atpose ?b ?p) (not (holding ?b)))))"""
+
+
+def _imply_problem(n: int) -> str:
+    objects = " ".join([f"b{i}" for i in range(n)] + [f"p{i}" for i in range(n)])
+    init = [f"(pose b{i} p{i})" for i in range(n)] + [f"(atpose b{i} p{i})" for i in range(1, n)]
+    init += ["(holding b0)"] + [f"(cfree b0 p0 b{i} p{i})" for i in range(2, n)]
+    return (f"(define (problem g) (:domain imply-guard) (:objects {objects}) "
+            f"(:init {' '.join(init)}) (:goal (atpose b0 p0)))")
+
+
+def test_a_universal_over_an_implied_conjunction_joins_its_static_guard(monkeypatch):
+    # continuous_tamp's place: (forall (?b2 ?p2) (imply (and (Pose ?b2 ?p2) (AtPose ...)) ...))
+    # is (or (or (not Pose) (not AtPose)) CFree) in NNF: the guard sat one level down, and
+    # every object pair was enumerated (1.2 s of a 1.5 s solve, re-paid on each replan)
+    import importlib
+
+    grounding = importlib.import_module("coast_z3.pddl.ground")  # the module, not ground()
+    domain = parse_domain(IMPLY_DOMAIN)
+    problem = parse_problem(_imply_problem(30), domain)
+    pairs = []
+    original = grounding._Grounder._quantified
+
+    def counting(self, variables, binding):
+        for found in original(self, variables, binding):
+            pairs.append(found)
+            yield found
+
+    monkeypatch.setattr(grounding._Grounder, "_quantified", counting)
+    task = ground(domain, problem)
+    assert len(pairs) < 30 * 30 / 4  # the pose atoms per candidate, not 60 x 60 objects
+    # b1 at p1 collides (no cfree) and never moves: the placement is impossible
+    assert not [a for a in task.actions if a.name == "place" and a.args == ("b0", "p0")]
+    free = problem.init + (Atom("cfree", ("b0", "p0", "b1", "p1")),)
+    task = ground(domain, dataclasses.replace(problem, init=free))
+    assert [a.args for a in task.actions if a.name == "place"] == [("b0", "p0")]

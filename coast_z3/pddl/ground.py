@@ -106,6 +106,14 @@ def _conjuncts(cond: Condition) -> Iterator[Condition]:
         yield cond
 
 
+def _disjuncts(cond: Condition) -> Iterator[Condition]:
+    if isinstance(cond, Or):
+        for part in cond.operands:
+            yield from _disjuncts(part)
+    else:
+        yield cond
+
+
 def _atoms_with_polarity(cond: Condition, positive: bool = True) -> Iterator[tuple[str, bool]]:
     """(predicate, polarity) of every atom occurrence, for stratification."""
     if isinstance(cond, Atom):
@@ -437,8 +445,7 @@ class _Grounder:
         ``(not (P ...))`` over a static predicate P makes the body true wherever P is false,
         so only the bindings joining those P atoms matter: ``forall ?b2 ?p2 (imply (Pose ?b2
         ?p2) ...)`` costs the Pose atoms, not objects squared."""
-        body = cond.body
-        disjuncts = body.operands if type(body) is Or else (body,)
+        disjuncts = list(_disjuncts(cond.body))  # (imply (and A B) C) is (or (or -A -B) C)
         names = {v.name for v in cond.variables}
         guards = tuple(d.operand for d in disjuncts if type(d) is Not
                        and type(d.operand) is Atom
