@@ -180,6 +180,25 @@ def _readable(value: Any) -> Any:
     return tolist() if callable(tolist) else str(value)
 
 
+def _hashable(value: Any) -> Any:
+    try:
+        hash(value)
+    except TypeError:
+        return None
+    return value
+
+
+def _value_names(constant_map: dict) -> dict:
+    """Value -> the name the problem gives it, for printing a plan: a region reads ``goal``,
+    not ``(12.0, 14.0)``."""
+    names = {}
+    for name, value in constant_map.items():
+        key = _hashable(value)
+        if key is not None and str(value) != name:
+            names.setdefault(key, name)
+    return names
+
+
 METHODS = ("incremental", "viz-coast", "coast", "coast+fd", "coast+z3", "no-feedback",
            "vlm-only")
 METHOD_HELP = {
@@ -270,7 +289,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
               f"no plan ({status}): {s.get('reason', '')}")
         return EXIT_NOT_SOLVED
     steps = [[a.name, *(_readable(v) for v in a.args)] for a in solution.plan]
-    lines = [f"{a.name} " + " ".join(map(str, a.args)) for a in solution.plan]
+    names = _value_names(bundled.problem(index).constant_map)
+    lines = [f"{a.name} " + " ".join(names.get(_hashable(v), str(v)) for v in a.args)
+             for a in solution.plan]
     lines.append(f"; {len(steps)} step(s), {stats['refinement_failures']} refinement "
                  f"failure(s), {total:.2f} s ({args.method}, {stats['planner']})")
     _emit(args, _result_payload("solved", s.get("reason", ""), steps, solution.cost, total,

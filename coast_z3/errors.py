@@ -133,3 +133,8 @@ class UnknownBackend(PlannerError):
 class SimError(CoastZ3Error):
     """A simulation request that cannot be met: an unknown body or robot name, a body added
     twice, an attachment that does not exist."""
+
+
+class OptionError(CoastZ3Error, ValueError):
+    """Options that do not fit together (a baseline that fixes its planner given another).
+    A ValueError too, as a bad argument value is in Python."""

@@ -289,3 +289,20 @@ def test_example_writes_files_that_plan_and_validate(capsys, tmp_path):
 def test_example_bad_input_exit_2(capsys, argv, message, tmp_path):
     assert main([*argv, "--out", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_baseline_that_fixes_its_planner_refuses_another(capsys):
+    assert main(["solve", "--method", "coast+fd", "--planner", "z3"]) == 2
+    assert "fixes its planner (fd)" in capsys.readouterr().err
+
+
+def test_solve_prints_named_values_and_logs_the_loop_with_v(capsys, caplog):
+    import logging
+
+    with caplog.at_level(logging.INFO, logger="coast_z3.refine"):
+        assert main(["solve", "--problem", "12", "--planner", "pysat"]) == 0
+    out = capsys.readouterr().out
+    assert "place red" in out and out.split("place red")[1].split()[1] == "goal"
+    assert any(r.message.startswith("plan 1: ") for r in caplog.records)
+    assert any(r.message.startswith("refinement failure 1: ") for r in caplog.records)
+    assert any(r.message.startswith("learned: never ") for r in caplog.records)

@@ -68,11 +68,13 @@ from ..pddl.model import (
 )
 from ..planners import create_planner
 from ..streams.problem import LoadedProblem, optimistic_problem
+from .loop import LOG as TRACE
 from .loop import (
     RefinementFailure,
     RefinementResult,
     _Samplers,
     backend_stats,
+    plan_text,
     record_solution,
     refine_plan,
 )
@@ -423,6 +425,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             budget = search_sample_ratio * clock.seconds["planning"] - sampling_spent
             t0 = time.perf_counter()
             longest = max(longest, len(plan))
+            TRACE.info("set of %d block(s), plan %d: %s", len(blocks), stats["planner_calls"],
+                     plan_text([(a.name, a.args) for a in plan]))
             sampled = samplers.time_s
             with clock.phase("refinement"):
                 attempt = refine_plan(loaded, base, facts, plan, samplers, attempts,
@@ -433,6 +437,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             if attempt.failure is None:
                 return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
             failures.append(attempt.failure)
+            TRACE.info("refinement failure %d: %s at step %d; blocked that prefix", len(failures),
+                     attempt.failure.reason, attempt.failure.step)
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             stats["constraints_learned"] += 1

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import logging
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -31,6 +32,16 @@ from ..streams.optimistic import StreamResult, is_rule, relied_atoms, stream_pla
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .methods import IncrementalMethod, Method
 from .phases import PhaseClock
+
+#: ``coast-z3 -v`` shows the loop at INFO: each plan, stream failure and constraint learned
+LOG = logging.getLogger("coast_z3.refine")
+
+
+def plan_text(plan, limit: int = 8) -> str:
+    """A symbolic plan in one line, for the log."""
+    steps = [f"({name} {' '.join(args)})" for name, args in plan[:limit]]
+    more = f" ... ({len(plan)} steps)" if len(plan) > limit else ""
+    return " ".join(steps) + more
 
 
 @dataclass(frozen=True, slots=True)
@@ -641,6 +652,8 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                 return finish(None, "unsolvable" if planned.status.json_status == "unsolvable"
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
+            LOG.info("plan %d: %s", stats["planner_calls"],
+                     plan_text([(a.name, a.args) for a in planned.plan]))
             sampled = samplers.time_s
             with clock.phase("refinement"):
                 attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,
@@ -649,23 +662,31 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
             if attempt.failure is None:
                 return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
             failures.append(attempt.failure)
+            LOG.info("refinement failure %d: %s at step %d", len(failures),
+                     attempt.failure.reason, attempt.failure.step)
             retryable = retryable or attempt.retryable
             plan = attempt.symbolic
             step = attempt.failure.step
             symbolic = attempt.failure.relevant
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
-            false = _known_false(loaded, attempt.failed, samplers)
+            with clock.phase("learning"):
+                false = _known_false(loaded, attempt.failed, samplers)
+                goal_only = (not false and plan and attempt.retryable
+                             and goal_retries.get(tuple(plan), 0) < 3
+                             and _goal_only(loaded, plan, attempt.failed,
+                                            _states(task, planned.plan)))
             if false:  # a test said no on real values: drop the fact, not an action
                 known_false |= false
+                LOG.info("known false on real values: %s", ", ".join(map(str, sorted(
+                    false, key=str))))
                 facts, task = instantiate_and_ground()
                 stats["facts_known_false"] = len(known_false)
                 continue
             if not plan:
                 return finish(None, "unsolvable", "the goal holds only optimistically and "
                               f"{attempt.failure.reason}")
-            if attempt.retryable and goal_retries.get(tuple(plan), 0) < 3 and \
-                    _goal_only(loaded, plan, attempt.failed, _states(task, planned.plan)):
+            if goal_only:
                 # no action relies on it, only the goal: blocking the last step would also
                 # block every longer plan through that state; sample on first
                 goal_retries[tuple(plan)] = goal_retries.get(tuple(plan), 0) + 1
@@ -681,6 +702,8 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                 constraints = method.learn(failures[-1], c.build().constraints[0],
                                            constraints)
             clock.move("learning", "feedback", method.feedback_time_s - asked)
+            LOG.info("learned: never (%s %s) when %s", name, " ".join(args),
+                     " and ".join(map(str, sorted(symbolic, key=str))) or "always")
             stats["constraints_learned"] += 1
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

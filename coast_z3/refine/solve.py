@@ -13,7 +13,7 @@ from typing import Any
 
 from ..constraints.loader import load_constraints
 from ..constraints.model import ConstraintSet
-from ..errors import UnknownBackend
+from ..errors import OptionError, UnknownBackend
 from ..planners import backend_info
 from ..streams.language import INF, Certificate, PDDLProblem, PlanConstraints, Solution
 from ..streams.problem import load, named_problem
@@ -104,6 +104,10 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     if isinstance(constraints, PlanConstraints):
         plan_constraints, constraints = constraints, None
     if method in COMBINATIONS:
+        fixed = COMBINATIONS[method][1]
+        if planner not in (None, "auto", fixed):  # never drop a choice silently
+            raise OptionError(f"method {method!r} fixes its planner ({fixed}); for COAST's "
+                             f"loop with {planner!r} use method='coast', planner={planner!r}")
         method, planner = COMBINATIONS[method]
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; available: "
