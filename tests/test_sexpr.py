@@ -1,7 +1,7 @@
 import pytest
 
 from coast_z3.errors import PDDLSyntaxError
-from coast_z3.pddl.sexpr import SList, Symbol, read, read_all
+from coast_z3.pddl.sexpr import MAX_DEPTH, SList, Symbol, read, read_all
 
 
 def test_tokens_keep_line_and_column():
@@ -40,6 +40,13 @@ def test_errors_name_position(text, line, column, fragment):
 
 
 def test_deep_nesting_does_not_recurse():
-    depth = 20000
-    root = read("(" * depth + ")" * depth)
+    root = read("(" * MAX_DEPTH + ")" * MAX_DEPTH)
     assert isinstance(root, SList)
+
+
+@pytest.mark.parametrize("depth", [MAX_DEPTH + 1, 20000, 300000])
+def test_nesting_deeper_than_the_cap_is_a_syntax_error_at_the_first_list_too_deep(depth):
+    text = "(a\n" + "(" * (depth - 1) + ")" * depth
+    with pytest.raises(PDDLSyntaxError, match=f"nested more than {MAX_DEPTH} deep") as info:
+        read(text, "deep.pddl")
+    assert (info.value.line, info.value.column) == (2, MAX_DEPTH)

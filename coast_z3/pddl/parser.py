@@ -687,13 +687,15 @@ class _ProblemParser(_Parser):
         if ":requirements" in by_head:
             requirements = self.check_requirements(by_head[":requirements"])
         objects: list[TypedName] = []
+        listed: set[str] = set()  # a set: the list scan was quadratic (100k objects > 120 s)
         if ":objects" in by_head:
             for obj, symbol in self.parse_typed_list(by_head[":objects"].items[1:],
                                                      variables=False, what="object"):
-                if any(o.name == obj.name for o in objects):
+                if obj.name in listed:
                     raise self.error(DuplicateName, symbol, f"object {symbol.raw!r} is declared "
                                      "twice")
                 self.declare_object(obj, symbol, "object")
+                listed.add(obj.name)
                 objects.append(obj)
         init: list[Atom] = []
         numeric: dict[FunctionTerm, float] = {}
