@@ -142,21 +142,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- validate
 
+MAX_PLAN_BYTES = 16_000_000  # a million steps of a long action name; a binary blob is refused
+
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from .errors import PlanFormatError
     from .pddl import read_plan, validate_plan
+    from .textfile import read_text_file
 
     domain, problem = _load(args.domain, args.problem)
-    path = Path(args.plan)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise PlanFormatError(f"cannot read the plan file: {error.strerror}",
-                              filename=str(path)) from None
-    steps = read_plan(text, str(path))
+    text = read_text_file(args.plan, max_bytes=MAX_PLAN_BYTES, error=PlanFormatError,
+                          what="plan file")
+    steps = read_plan(text, args.plan)
     result = validate_plan(domain, problem, steps)
     payload = {"status": "ok" if result.valid else "invalid", "reason": result.message,
                "valid": result.valid, "failed_step": result.failed_step,

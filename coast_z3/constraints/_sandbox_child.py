@@ -13,7 +13,15 @@ import sys
 
 
 def _reply(payload: dict) -> None:
-    sys.stdout.write(json.dumps(payload))
+    from .reply import MAX_REPLY_BYTES
+
+    text = json.dumps(payload)
+    if len(text) > MAX_REPLY_BYTES:  # say so here, where the line is still known to no one
+        text = json.dumps({"ok": False, "error": {
+            "kind": "constraint", "filename": None, "line": None, "column": None,
+            "message": f"the constraint set is {len(text) / 1e6:.0f} MB as JSON, more than "
+                       f"the sandbox's limit of {MAX_REPLY_BYTES // 1_000_000} MB"}})
+    sys.stdout.write(text)
     sys.stdout.flush()
 
 
@@ -49,6 +57,11 @@ def main() -> None:
         return
     except MemoryError as exc:
         _reply(_error(exc, "memory"))
+        return
+    except RecursionError:
+        _reply({"ok": False, "error": {"kind": "constraint", "filename": filename, "line": None,
+                                       "column": None, "message": "the file's constraints nest "
+                                       "too deeply to process; write them flatter"}})
         return
     _reply({"ok": True, "constraints": result.to_dict()})
 

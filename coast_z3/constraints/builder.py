@@ -40,6 +40,13 @@ from .model import (
 )
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
+#: The deepest condition a constraint may hold. Grounding, JSON and the checker walk
+#: conditions recursively; a file that nests ``~`` 985 times wrote a reply its parent could
+#: not decode. Conditions people and VLMs write nest a handful of levels (``&``/``|`` chains
+#: flatten), so 64 only stops generated nonsense.
+MAX_CONDITION_DEPTH = 64
+#: A reason is one sentence shown in feedback prompts, not a payload.
+MAX_REASON_CHARS = 2000
 
 
 def _is_variable(term: str) -> bool:
@@ -185,6 +192,28 @@ class ConstraintBuilder:
             raise self.error(f"{where}: expected a condition (c.fact, c.exists, ...), "
                              f"got {type(value).__name__}")
 
+    def _need_constraint_cond(self, value: Any, where: str) -> None:
+        """A constraint's condition: a condition, and no deeper than the cap (measured without
+        recursion, since the point is to refuse what recursion cannot walk)."""
+        self._need_cond(value, where)
+        stack = [(value, 1)]
+        while stack:
+            node, depth = stack.pop()
+            if depth > MAX_CONDITION_DEPTH:
+                raise self.error(f"{where}: the condition nests more than "
+                                 f"{MAX_CONDITION_DEPTH} levels deep; write it flatter")
+            if isinstance(node, (AndCond, OrCond)):
+                stack.extend((item, depth + 1) for item in node.items)
+            elif isinstance(node, (NotCond, NextCond, ExistsCond, ForAllCond)):
+                stack.append((node.body, depth + 1))
+
+    def _check_reason(self, reason: Any, where: str) -> None:
+        if not isinstance(reason, str):
+            raise self.error(f"{where}: reason is a string, got {type(reason).__name__}")
+        if len(reason) > MAX_REASON_CHARS:
+            raise self.error(f"{where}: reason is {len(reason)} characters long; keep it to "
+                             f"one sentence (at most {MAX_REASON_CHARS})")
+
     def _parse_variables(self, spec: str | Iterable[str], where: str) -> list[TypedName]:
         """``"?o ?f"``, ``"?o - block ?f - tile"`` or a list of such strings."""
         text = spec if isinstance(spec, str) else " ".join(spec)
@@ -314,8 +343,9 @@ class ConstraintBuilder:
         Variables of ``when`` must be bound by the action pattern or a quantifier."""
         if not isinstance(action, ActionPattern):
             raise self.error("forbid: the first argument is an action pattern, c.action(...)")
+        self._check_reason(reason, "forbid")
         if when is not None:
-            self._need_cond(when, "forbid")
+            self._need_constraint_cond(when, "forbid")
         bound = {a for a in action.args if a is not None and _is_variable(a)}
         unbound = sorted(free_variables(when) - bound)
         if unbound:
@@ -327,13 +357,15 @@ class ConstraintBuilder:
 
     def never(self, condition: Cond, *, reason: str = "", id: str | None = None) -> Never:
         """``condition`` holds in no state; its free variables range over all their objects."""
-        self._need_cond(condition, "never")
+        self._check_reason(reason, "never")
+        self._need_constraint_cond(condition, "never")
         variables = self._universal([condition], where="never")
         return self._add(Never(self._new_id(id), reason, self._line(), variables,
                                condition))  # type: ignore[return-value]
 
     def always(self, condition: Cond, *, reason: str = "", id: str | None = None) -> Always:
-        self._need_cond(condition, "always")
+        self._check_reason(reason, "always")
+        self._need_constraint_cond(condition, "always")
         variables = self._universal([condition], where="always")
         return self._add(Always(self._new_id(id), reason, self._line(), variables,
                                 condition))  # type: ignore[return-value]
@@ -342,7 +374,8 @@ class ConstraintBuilder:
                   reason: str, id: str | None, where: str):
         if not isinstance(n, int) or isinstance(n, bool) or n < 0:
             raise self.error(f"{where}: the count is a non-negative integer, got {n!r}")
-        self._need_cond(condition, where)
+        self._check_reason(reason, where)
+        self._need_constraint_cond(condition, where)
         declared = self._parse_variables(counted, where)
         uses = _variable_uses(condition, self)
         counted_vars = tuple(self._resolve(v, uses.get(v.name, []), where) for v in declared)
@@ -368,6 +401,7 @@ class ConstraintBuilder:
         for p in (first, second):
             if not isinstance(p, ActionPattern):
                 raise self.error("before: both arguments are action patterns, c.action(...)")
+        self._check_reason(reason, "before")
         uses = self._pattern_uses(second)
         for k, v in self._pattern_uses(first).items():
             if k in uses:

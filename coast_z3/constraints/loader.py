@@ -15,10 +15,15 @@ import traceback
 
 from ..errors import ConstraintError
 from ..pddl.model import Domain, Problem
+from ..textfile import read_text_file
 from .builder import ConstraintBuilder
 from .model import ConstraintSet
+from .policy import MAX_SOURCE_BYTES, parse_source
 
 SUPPORTED_VERSIONS = (1,)
+#: Hand-written files may be larger than the untrusted limit (generated tables of
+#: constraints), but not unbounded.
+MAX_TRUSTED_BYTES = 16_000_000
 
 
 def load_constraints(path: str | os.PathLike, domain: Domain, problem: Problem | None = None,
@@ -27,12 +32,11 @@ def load_constraints(path: str | os.PathLike, domain: Domain, problem: Problem |
     raw Z3 callbacks allowed; ``trusted=False`` runs it in the sandbox
     (:mod:`coast_z3.constraints.sandbox`, with ``limits``), as every VLM-written file is."""
     filename = os.fspath(path)
-    try:
-        with open(filename, encoding="utf-8") as handle:
-            source = handle.read()
-    except OSError as exc:
-        raise ConstraintError(f"cannot read constraints file: {exc.strerror}",
-                              filename=filename) from None
+    # an untrusted file over the policy's limit is refused before a byte is read (a 300 MB
+    # file was read whole first); /dev/zero, FIFOs and directories are refused by kind
+    source = read_text_file(filename, max_bytes=MAX_SOURCE_BYTES if not trusted
+                            else MAX_TRUSTED_BYTES, error=ConstraintError,
+                            what="constraints file")
     if not trusted:
         from .sandbox import run_sandboxed
 
@@ -45,12 +49,15 @@ def constraints_from_source(source: str, domain: Domain, problem: Problem | None
                             builtins: dict | None = None) -> ConstraintSet:
     """Run ``source`` in this process. ``builtins`` replaces Python's builtins for the
     file's code (the sandboxed child passes its small safe table)."""
+    tree = parse_source(source, filename)
     try:
-        tree = ast.parse(source, filename=filename)
         code = compile(tree, filename, "exec")
     except SyntaxError as exc:
         raise ConstraintError(f"syntax error: {exc.msg}", filename=filename, line=exc.lineno,
                               column=exc.offset) from None
+    except (RecursionError, MemoryError):
+        raise ConstraintError("the code nests too deeply for Python's compiler; write it "
+                              "with loops", filename=filename) from None
     namespace: dict = {"__name__": "coast_z3_constraints", "__file__": filename}
     if builtins is not None:
         namespace["__builtins__"] = builtins

@@ -64,6 +64,10 @@ _WHY = {ast.Import: "imports are not allowed", ast.ImportFrom: "imports are not 
         ast.RShift: "shifts are not allowed"}
 
 MAX_SOURCE_BYTES = 256_000
+#: The deepest syntax tree accepted. The child compiles and the builder walks what the tree
+#: builds, both recursively; a 100k-term sum or 150k unary minus broke Python's own parser
+#: in the parent. A real file nests some 15 levels (def, for, if, call, a chain of ``&``).
+MAX_SYNTAX_DEPTH = 200
 
 
 def policy_violations(tree: ast.AST) -> Iterator[tuple[ast.AST, str]]:
@@ -112,6 +116,34 @@ def _walk_located(tree: ast.AST) -> Iterator[tuple[ast.AST, ast.AST]]:
             stack.append((child, where))
 
 
+def too_deep(tree: ast.AST, limit: int = MAX_SYNTAX_DEPTH) -> ast.AST | None:
+    """The first node (with a position) nested more than ``limit`` deep, or None; walked
+    with an explicit stack, since the point is to refuse what recursion cannot walk."""
+    stack = [(tree, 1, tree)]
+    while stack:
+        node, depth, where = stack.pop()
+        if depth > limit:
+            return where
+        for child in ast.iter_child_nodes(node):
+            stack.append((child, depth + 1, child if hasattr(child, "lineno") else where))
+    return None
+
+
+def parse_source(source: str, filename: str) -> ast.Module:
+    """``ast.parse`` with every failure a :class:`ConstraintError`: a syntax error at its
+    place, and Python's own parser giving up on nesting (``RecursionError``, or the
+    ``MemoryError`` its stack overflow raises) as a message instead of a crash."""
+    try:
+        return ast.parse(source, filename=filename)
+    except SyntaxError as exc:
+        raise ConstraintError(f"syntax error: {exc.msg}", filename=filename, line=exc.lineno,
+                              column=exc.offset) from None
+    except (RecursionError, MemoryError):
+        raise ConstraintError("the code nests too deeply for Python's parser (a very long "
+                              "chain of operators or brackets?); write it with loops",
+                              filename=filename) from None
+
+
 def _bad_name(name: str) -> bool:
     return name.startswith("_") or name in FORBIDDEN_NAMES
 
@@ -127,11 +159,14 @@ def check_untrusted_source(source: str, filename: str) -> ast.Module:
     if len(source.encode("utf-8", "replace")) > MAX_SOURCE_BYTES:
         raise ConstraintError(f"the file is larger than {MAX_SOURCE_BYTES // 1000} kB",
                               filename=filename, line=1)
-    try:
-        tree = ast.parse(source, filename=filename)
-    except SyntaxError as exc:
-        raise ConstraintError(f"syntax error: {exc.msg}", filename=filename, line=exc.lineno,
-                              column=exc.offset) from None
+    tree = parse_source(source, filename)
+    deep = too_deep(tree)
+    if deep is not None:
+        column = getattr(deep, "col_offset", None)
+        raise ConstraintError(f"rejected: the code nests more than {MAX_SYNTAX_DEPTH} levels "
+                              "deep (a very long chain of operators?); write it with loops",
+                              filename=filename, line=getattr(deep, "lineno", None),
+                              column=None if column is None else column + 1)
     violations = sorted(policy_violations(tree),
                         key=lambda v: (getattr(v[0], "lineno", 0),
                                        getattr(v[0], "col_offset", 0),

@@ -18,9 +18,12 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import selectors
 import signal
 import subprocess
 import sys
+import threading
+import time
 from dataclasses import dataclass
 
 from ..errors import ConstraintError, SandboxError
@@ -28,6 +31,9 @@ from ..pddl.model import Domain, Problem
 from ..pddl.writer import domain_to_pddl
 from .model import ConstraintSet
 from .policy import check_untrusted_source
+from .reply import MAX_REPLY_BYTES, check_reply, decode_reply
+
+_STDERR_BYTES = 64_000  # enough for a traceback's last lines, which is all a message quotes
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,7 +84,7 @@ def run_sandboxed(source: str, domain: Domain, problem: Problem | None = None, *
                              cwd=os.path.abspath(os.sep),
                              preexec_fn=_limit_child(limits))  # noqa: PLW1509
     try:
-        out, err = child.communicate(request.encode("utf-8"), timeout=limits.wall_s)
+        out, err = _exchange(child, request.encode("utf-8"), limits.wall_s)
     except subprocess.TimeoutExpired:
         _kill(child)
         raise SandboxError(f"stopped: the file ran longer than {limits.wall_s:g} s of "
@@ -87,6 +93,42 @@ def run_sandboxed(source: str, domain: Domain, problem: Problem | None = None, *
     finally:
         _kill(child)
     return _reply(out, err, child.returncode, filename, limits)
+
+
+def _exchange(child: subprocess.Popen, request: bytes, wall_s: float) -> tuple[bytes, bytes]:
+    """``communicate`` with bounded memory: stdout is read up to one byte past
+    :data:`MAX_REPLY_BYTES` (then the child is killed) and stderr up to 64 kB, since both are
+    written by a process running untrusted code. Raises ``TimeoutExpired`` at ``wall_s``."""
+    deadline = time.monotonic() + wall_s
+    writer = threading.Thread(target=_feed, args=(child.stdin, request), daemon=True)
+    writer.start()
+    caps = {child.stdout: MAX_REPLY_BYTES + 1, child.stderr: _STDERR_BYTES}
+    kept: dict = {child.stdout: bytearray(), child.stderr: bytearray()}
+    with selectors.DefaultSelector() as selector:
+        for stream in caps:
+            selector.register(stream, selectors.EVENT_READ)
+        while selector.get_map():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise subprocess.TimeoutExpired(child.args, wall_s)
+            for key, _ in selector.select(timeout=left):
+                chunk = os.read(key.fd, 1 << 16)
+                if not chunk:
+                    selector.unregister(key.fileobj)
+                    continue
+                buffer = kept[key.fileobj]
+                buffer += chunk[:max(caps[key.fileobj] - len(buffer), 0)]
+                if key.fileobj is child.stdout and len(buffer) > MAX_REPLY_BYTES:
+                    return bytes(buffer), bytes(kept[child.stderr])
+    child.wait(timeout=max(deadline - time.monotonic(), 0.1))
+    return bytes(kept[child.stdout]), bytes(kept[child.stderr])
+
+
+def _feed(stream, data: bytes) -> None:
+    with contextlib.suppress(OSError):  # a child that died early closed its end
+        stream.write(data)
+    with contextlib.suppress(OSError):
+        stream.close()
 
 
 def _kill(child: subprocess.Popen) -> None:
@@ -101,20 +143,18 @@ def _reply(out: bytes, err: bytes, code: int, filename: str,
     if code in (-signal.SIGXCPU, -signal.SIGKILL) and not out:
         raise SandboxError(f"stopped: the file used more than {limits.cpu_s} s of CPU time "
                            "(an endless loop or a huge computation?)", filename=filename)
-    try:
-        reply = json.loads(out.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
+    reply = decode_reply(out, filename)
+    if reply is None:
         tail = err.decode("utf-8", "replace").strip().splitlines()[-3:]
         raise SandboxError(f"the sandboxed process ended with code {code} and no reply"
-                           + (f": {' | '.join(tail)}" if tail else ""),
-                           filename=filename) from None
-    if not reply.get("ok"):
-        error = reply.get("error", {})
-        message = str(error.get("message", "unknown error"))
-        kind = SandboxError if error.get("kind") == "memory" else ConstraintError
-        if error.get("kind") == "memory":
+                           + (f": {' | '.join(tail)}" if tail else ""), filename=filename)
+    check_reply(reply, filename)
+    if not reply["ok"]:
+        error = reply["error"]
+        message = error["message"]
+        kind = SandboxError if error["kind"] == "memory" else ConstraintError
+        if error["kind"] == "memory":
             message = f"stopped: the file needed more than {limits.memory_mb} MB of memory"
         raise kind(message, filename=error.get("filename") or filename,
                    line=error.get("line"), column=error.get("column"))
-    constraints = ConstraintSet.from_dict(reply["constraints"])
-    return constraints
+    return ConstraintSet.from_dict(reply["constraints"])

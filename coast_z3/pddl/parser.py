@@ -28,6 +28,7 @@ from ..errors import (
     UnknownType,
     UnsupportedRequirement,
 )
+from ..textfile import read_text_file
 from .model import (
     OBJECT,
     Action,
@@ -75,6 +76,11 @@ KNOWN_UNSUPPORTED = frozenset({
 })
 _NUMERIC_COMPARISONS = frozenset({"<", "<=", ">", ">="})
 _NUMERIC_EFFECTS = frozenset({"decrease", "assign", "scale-up", "scale-down"})
+#: The largest PDDL file read. Parsed, a file takes about 50 bytes of memory per byte of
+#: text (a token object per name; measured 400 MB for 8 MB of objects and facts), so 32 MB
+#: is some 1.6 GB: beyond any planning benchmark (the largest IPC problems are a few MB),
+#: still short of exhausting a laptop, and refused before a byte is read.
+MAX_PDDL_BYTES = 32_000_000
 _RESERVED = frozenset({"and", "or", "not", "imply", "exists", "forall", "when", "=", "either"})
 
 
@@ -104,16 +110,8 @@ def load_problem(path: str | Path, domain: Domain) -> Problem:
 
 
 def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PDDLSyntaxError("file not found", filename=str(path)) from None
-    except UnicodeDecodeError as error:
-        raise PDDLSyntaxError(f"not a UTF-8 text file ({error.reason} at byte {error.start})",
-                              filename=str(path)) from None
-    except OSError as error:
-        raise PDDLSyntaxError(f"cannot read the file: {error.strerror}",
-                              filename=str(path)) from None
+    return read_text_file(path, max_bytes=MAX_PDDL_BYTES, error=PDDLSyntaxError,
+                          what="PDDL file")
 
 
 # --------------------------------------------------------------------------- shared machinery
