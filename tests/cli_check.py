@@ -30,13 +30,17 @@ def run_cli(*args: str, timeout: float = 60.0, cwd: str | os.PathLike | None = N
                           preexec_fn=_limit_memory)  # noqa: PLW1509 - no threads here
 
 
-def assert_clean_failure(result: subprocess.CompletedProcess, filename: str | os.PathLike, *,
+def assert_clean_failure(result: subprocess.CompletedProcess,
+                         filename: str | os.PathLike | None, *,
                          codes: tuple[int, ...] = (2,), located: bool = True) -> str:
-    """The one-line message of a failure that the contract allows; returns it."""
+    """The one-line message of a failure that the contract allows; returns it. ``filename``
+    None: the failure is not about a file (a backend that cannot take the task)."""
     assert "Traceback" not in result.stderr, result.stderr
     assert result.returncode in codes, (result.returncode, result.stderr)
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
+    if filename is None:
+        return lines[0]
     where = re.escape(str(filename)) + (r":\d+:\d+: " if located else r"(:\d+)*: ")
     assert re.search(where, lines[0]), lines[0]
     return lines[0]

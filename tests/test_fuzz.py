@@ -9,7 +9,8 @@ from test_parser import FULL, PROBLEM
 
 from coast_z3.domains import classical
 from coast_z3.errors import CoastZ3Error
-from coast_z3.pddl import ground, parse_domain, parse_problem
+from coast_z3.pddl import domain_to_pddl, ground, parse_domain, parse_problem
+from coast_z3.pddl.parser import MAX_NUMBER
 
 SOURCES = [
     (FULL, PROBLEM),
@@ -68,3 +69,51 @@ def test_mutated_domains_raise_only_typed_errors(source, data):
 def test_mutated_problems_raise_only_typed_errors(source, data):
     domain_text, problem_text = source
     _check(domain_text, _mutate(problem_text, data))
+
+
+# ----------------------------------------------------------------------------- tokens and depth
+
+COST_DOMAIN = """(define (domain d) (:requirements :action-costs) (:predicates (p ?x))
+ (:functions (total-cost) - number)
+ (:action a :parameters (?x) :precondition (and) :effect (and (p ?x) (increase (total-cost) {cost}))))"""
+TOKEN_TEXT = st.text(st.characters(blacklist_categories=("Cs",)), min_size=1, max_size=12)
+
+
+@settings(settings.get_profile("fuzz"), max_examples=120)
+@given(cost=TOKEN_TEXT | st.from_regex(r"-?[0-9]{0,40}(\.[0-9]{0,8})?([eE]-?[0-9]{1,4})?",
+                                       fullmatch=True))
+def test_any_cost_token_is_a_pddl_number_or_a_typed_error(cost):
+    try:
+        domain = parse_domain(COST_DOMAIN.format(cost=cost), "fuzz-domain.pddl")
+    except CoastZ3Error:
+        return
+    amount = domain.actions[0].effect.effects[1].amount
+    # accepted: PDDL's syntax, a value every backend can use, and the writer round-trips it
+    assert re.fullmatch(r"[0-9]+(\.[0-9]+)?", cost.strip().lower(), re.ASCII)
+    assert 0 <= amount <= MAX_NUMBER
+    assert parse_domain(domain_to_pddl(domain)) == domain
+
+
+@settings(settings.get_profile("fuzz"))
+@given(name=TOKEN_TEXT)
+def test_any_object_name_is_a_pddl_name_or_a_typed_error(name):
+    domain = parse_domain(COST_DOMAIN.format(cost=1), "fuzz-domain.pddl")
+    problem_text = (f"(define (problem x) (:domain d) (:objects {name}) (:init) "
+                    f"(:goal (p {name})))")
+    try:
+        problem = parse_problem(problem_text, domain, "fuzz-problem.pddl")
+    except CoastZ3Error:
+        return
+    assert all(re.fullmatch(r"[a-z][a-z0-9_-]*", o.name, re.ASCII) for o in problem.objects)
+
+
+@settings(settings.get_profile("fuzz"), max_examples=60)
+@given(ops=st.lists(st.sampled_from(["and", "or", "not", "imply", "exists (?v)", "forall (?v)"]),
+                    min_size=1, max_size=400))
+def test_any_nesting_of_a_goal_grounds_or_is_a_typed_error(ops):
+    goal = "(p o)"
+    for op in ops:
+        goal = f"({op} {goal})" if op != "imply" else f"(imply (p o) {goal})"
+    domain = parse_domain(COST_DOMAIN.format(cost=1), "fuzz-domain.pddl")
+    _check(domain_to_pddl(domain), f"(define (problem x) (:domain d) (:objects o) (:init) "
+                                   f"(:goal {goal}))")

@@ -6,8 +6,9 @@ from __future__ import annotations
 import pytest
 from cli_check import assert_clean_failure, run_cli
 
-from coast_z3.errors import DuplicateName, PDDLSyntaxError
-from coast_z3.pddl import ground, parse_domain, parse_problem
+from coast_z3.errors import DuplicateName, PDDLSemanticError, PDDLSyntaxError, PlannerError
+from coast_z3.pddl import domain_to_pddl, ground, parse_domain, parse_problem
+from coast_z3.pddl.parser import MAX_NUMBER
 from coast_z3.pddl.sexpr import MAX_DEPTH
 from coast_z3.planners import solve_task
 
@@ -76,3 +77,86 @@ def test_many_objects_parse_in_linear_time_and_a_late_duplicate_is_found(tmp_pat
     with pytest.raises(DuplicateName):
         parse_problem(_problem("(q)", objects + " o17", "(p o0)"), domain, "p.pddl")
     assert len(parse_problem(_problem("(q)", objects, "(p o0)"), domain).objects) == n
+
+
+# ----------------------------------------------------------------------------- names and numbers
+
+COSTS = """(define (domain d) (:requirements :action-costs) (:predicates (p ?x))
+ (:functions (total-cost) - number)
+ (:action a :parameters (?x) :precondition (and) :effect (and (p ?x) (increase (total-cost) COST))))"""
+
+
+def _cost_problem(obj: str = "o", start: str = "0") -> str:
+    return (f"(define (problem x) (:domain d) (:objects {obj}) (:init (= (total-cost) {start}))"
+            f"\n(:goal (p {obj})) (:metric minimize (total-cost)))")
+
+
+@pytest.mark.parametrize("name", ["é", "caf\u00e9", "o.b", "o#", "1a", "@aux1", "#o1",
+                                  "\uff4f", "o\u200b", "_o"])
+def test_names_outside_pddl_are_refused_for_every_backend(name):
+    domain = parse_domain(COSTS.replace("COST", "1"), "d.pddl")
+    with pytest.raises(PDDLSyntaxError, match="not a valid PDDL name") as info:
+        parse_problem(_cost_problem(name), domain, "p.pddl")
+    assert (info.value.line, info.value.column) == (1, 43)
+
+
+@pytest.mark.parametrize("where", ["(:types é - object)", "(:types a - é)",
+                                   "(:constants é)", "(:predicates (é))"])
+def test_names_are_checked_in_every_declaration(where):
+    text = f"(define (domain d) {where})"
+    with pytest.raises(PDDLSyntaxError, match="not a valid PDDL name"):
+        parse_domain(text, "d.pddl")
+    with pytest.raises(PDDLSyntaxError, match="not a valid variable"):
+        parse_domain("(define (domain d) (:predicates (p ?é)))", "d.pddl")
+
+
+@pytest.mark.parametrize("cost, error", [
+    (".5", PDDLSyntaxError), ("5.", PDDLSyntaxError), ("1_000", PDDLSyntaxError),
+    ("1e-400", PDDLSyntaxError), ("1e3", PDDLSyntaxError), ("inf", PDDLSyntaxError),
+    ("nan", PDDLSyntaxError), ("0x10", PDDLSyntaxError), ("+1", PDDLSyntaxError),
+    ("\u0661", PDDLSyntaxError),  # an Arabic-Indic digit: float() reads it as 1
+    ("-5", PDDLSemanticError), ("1" * 32, PDDLSemanticError),
+    (str(MAX_NUMBER + 1), PDDLSemanticError)])
+def test_numbers_outside_pddl_are_refused_for_every_backend(cost, error):
+    with pytest.raises(error) as info:
+        parse_domain(COSTS.replace("COST", cost), "d.pddl")
+    assert (info.value.line, info.value.column) == (3, 93)
+    domain = parse_domain(COSTS.replace("COST", "1"), "d.pddl")
+    with pytest.raises(error):
+        parse_problem(_cost_problem(start=cost), domain, "p.pddl")
+
+
+@pytest.mark.parametrize("cost, value", [("0", 0.0), ("007", 7.0), ("2.5", 2.5),
+                                         (str(MAX_NUMBER), float(MAX_NUMBER)),
+                                         ("0.0000001", 1e-7)])
+def test_pddl_numbers_are_read_and_written_back_exactly(cost, value):
+    domain = parse_domain(COSTS.replace("COST", cost), "d.pddl")
+    amount = domain.actions[0].effect.effects[1].amount
+    assert amount == value
+    # the writer's text (the sandbox and Fast Downward read it) parses to the same domain
+    assert parse_domain(domain_to_pddl(domain), "again.pddl") == domain
+
+
+def test_fractional_costs_are_refused_by_fast_downward_before_it_runs():
+    domain = parse_domain(COSTS.replace("COST", "2.5"), "d.pddl")
+    task = ground(domain, parse_problem(_cost_problem(), domain, "p.pddl"))
+    assert solve_task("auto", task).status.solved
+    with pytest.raises(PlannerError, match="integer costs only"):
+        solve_task("fd", task)
+
+
+@pytest.mark.parametrize("planner", ["auto", "fd"])
+def test_names_and_numbers_through_the_command_line(planner, tmp_path):
+    domain = tmp_path / "d.pddl"
+    domain.write_text(COSTS.replace("COST", "1"))
+    problem = tmp_path / "p.pddl"
+    problem.write_text(_cost_problem("caf\u00e9"))
+    result = run_cli("plan", "--planner", planner, str(domain), str(problem))
+    assert f"{problem}:1:43: " in assert_clean_failure(result, problem)
+    domain.write_text(COSTS.replace("COST", "2.5" if planner == "fd" else ".5"))
+    problem.write_text(_cost_problem())
+    result = run_cli("plan", "--planner", planner, str(domain), str(problem))
+    if planner == "auto":
+        assert "expected a number" in assert_clean_failure(result, domain)
+    else:
+        assert "integer costs only" in assert_clean_failure(result, None)

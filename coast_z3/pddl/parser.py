@@ -13,7 +13,7 @@ style) parse too; everything is then of type ``object``.
 
 from __future__ import annotations
 
-import math
+import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -81,6 +81,17 @@ _NUMERIC_EFFECTS = frozenset({"decrease", "assign", "scale-up", "scale-down"})
 #: is some 1.6 GB: beyond any planning benchmark (the largest IPC problems are a few MB),
 #: still short of exhausting a laptop, and refused before a byte is read.
 MAX_PDDL_BYTES = 32_000_000
+#: PDDL's names: an ASCII letter, then letters, digits, '-' and '_'. Backends disagreed on
+#: anything else (a non-ASCII object name planned with pysat and broke Fast Downward), and
+#: our own generated names ('@aux3', '#o1') stay out of the users' name space.
+_NAME = re.compile(r"[a-z][a-z0-9_-]*", re.ASCII)
+#: PDDL's numbers, non-negative since numbers here are action costs: digits, optionally a
+#: point and more digits. Python's float() also took '.5', '1_000', '1e-400' and 'inf'.
+_NUMBER = re.compile(r"[0-9]+(?:\.[0-9]+)?", re.ASCII)
+#: The largest number accepted. Fast Downward's heuristics treat 10^8 as infinite, and a
+#: 32-digit cost made it fail; a million per action leaves room for long plans.
+MAX_NUMBER = 1_000_000
+_NAME_RULE = "a name is an ASCII letter followed by letters, digits, '-' or '_'"
 _RESERVED = frozenset({"and", "or", "not", "imply", "exists", "forall", "when", "=", "either"})
 
 
@@ -152,6 +163,9 @@ class _Parser:
         text = symbol.text
         if text.startswith((":", "?")) or text in _RESERVED or text == "-":
             raise self.error(PDDLSyntaxError, node, f"expected {what}, found {symbol.raw!r}")
+        if not _NAME.fullmatch(text):
+            raise self.error(PDDLSyntaxError, node, f"{symbol.raw!r} is not a valid PDDL name "
+                             f"for {what}: {_NAME_RULE}")
         return text
 
     def expect_length(self, node: SList, size: int, what: str) -> None:
@@ -198,6 +212,8 @@ class _Parser:
                 if index + 1 >= len(items):
                     raise self.error(PDDLSyntaxError, symbol, "expected a type after '-'")
                 type_node = items[index + 1]
+                if not check_types and isinstance(type_node, Symbol):
+                    self.expect_name(type_node, "a supertype")  # may be declared implicitly
                 types = self.parse_type_ref(type_node) if check_types else (
                     (type_node.text,) if isinstance(type_node, Symbol) else (OBJECT,))
                 result.extend((TypedName(s.text, types), s) for s in pending)
@@ -211,6 +227,9 @@ class _Parser:
                 self.expect_name(symbol, what)
             elif len(symbol.text) < 2:
                 raise self.error(PDDLSyntaxError, symbol, "a variable needs a name after '?'")
+            elif not _NAME.fullmatch(symbol.text, 1):
+                raise self.error(PDDLSyntaxError, symbol, f"{symbol.raw!r} is not a valid "
+                                 f"variable: '?' and a name ({_NAME_RULE})")
             pending.append(symbol)
             index += 1
         result.extend((TypedName(s.text, (OBJECT,)), s) for s in pending)
@@ -614,9 +633,6 @@ class _DomainParser(_Parser):
         amount: float | FunctionTerm
         if isinstance(amount_node, Symbol):
             amount = _number(self, amount_node)
-            if amount < 0:
-                raise self.error(PDDLSemanticError, amount_node, "action costs must not be "
-                                 "negative")
         else:
             amount = self.function_term(amount_node, scope)
         return IncreaseCost(amount, target)
@@ -637,14 +653,19 @@ class _DomainParser(_Parser):
 
 
 def _number(parser: _Parser, symbol: Symbol) -> float:
-    try:
-        value = float(symbol.text)
-    except ValueError:
-        raise parser.error(PDDLSyntaxError, symbol, f"expected a number, found "
-                           f"{symbol.raw!r}") from None
-    if not math.isfinite(value):
-        raise parser.error(PDDLSyntaxError, symbol, f"expected a finite number, found "
-                           f"{symbol.raw!r}")
+    """A cost or function value: PDDL's number syntax, non-negative, at most MAX_NUMBER, so
+    that every backend reads the same value (this is the one check of numbers)."""
+    text = symbol.text
+    if text.startswith("-") and _NUMBER.fullmatch(text, 1):
+        raise parser.error(PDDLSemanticError, symbol, f"action costs must not be negative, "
+                           f"found {symbol.raw}")
+    if not _NUMBER.fullmatch(text):
+        raise parser.error(PDDLSyntaxError, symbol, f"expected a number (digits, optionally "
+                           f"'.' and digits, such as 3 or 2.5), found {symbol.raw!r}")
+    value = float(text)
+    if value > MAX_NUMBER:
+        raise parser.error(PDDLSemanticError, symbol, f"the number {symbol.raw} is larger "
+                           f"than {MAX_NUMBER:,}, the largest cost every planner can use")
     return value
 
 

@@ -8,6 +8,7 @@ editing a user's file as a string.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from decimal import Decimal
 
 from .model import (
     OBJECT,
@@ -69,7 +70,10 @@ def function_term(term: FunctionTerm) -> str:
 
 
 def _number(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() else repr(float(value))
+    # positional, never '1e-07': the reader takes PDDL's digits-and-point numbers only
+    if float(value).is_integer():
+        return str(int(value))
+    return format(Decimal(repr(float(value))), "f")
 
 
 def condition(cond: Condition) -> str:

@@ -143,6 +143,7 @@ class FastDownwardPlanner:
         plan back (that was 40 % of coast+fd's time)."""
         from ..pddl.writer import domain_to_pddl, problem_to_pddl
 
+        _check_integer_costs(domain, problem)
         start = time.perf_counter()
         remaining = None if deadline is None else deadline - time.monotonic()
         if remaining is not None and remaining <= 0:
@@ -188,6 +189,35 @@ class LiftedPlan:
     steps: tuple[tuple[str, tuple[str, ...]], ...] | None
     reason: str = ""
     stats: Mapping[str, Any] = field(default_factory=dict)
+
+
+def _check_integer_costs(domain: Domain, problem: Problem) -> None:
+    """Fast Downward reads integer costs only (its translator failed on 2.5 and ended the
+    run with exit 3); the other backends take any non-negative cost the reader accepts, so
+    this backend says so before it starts."""
+    from ..pddl.model import AndEffect, ForAllEffect, IncreaseCost, When
+
+    def fractional(value: float) -> bool:
+        return not float(value).is_integer()
+
+    for term, value in problem.init_numeric:
+        if fractional(value):
+            raise PlannerError(f"Fast Downward takes integer costs only, but the problem sets "
+                               f"({' '.join((term.name, *term.args))}) to {value:g}; use "
+                               "another planner (--planner auto) or scale the costs")
+    for action in domain.actions:
+        stack = [action.effect]
+        while stack:
+            effect = stack.pop()
+            if isinstance(effect, AndEffect):
+                stack.extend(effect.effects)
+            elif isinstance(effect, (When, ForAllEffect)):
+                stack.append(effect.effect)
+            elif isinstance(effect, IncreaseCost) and isinstance(effect.amount, (int, float)) \
+                    and fractional(effect.amount):
+                raise PlannerError(f"Fast Downward takes integer costs only, but action "
+                                   f"{action.name!r} costs {effect.amount:g}; use another "
+                                   "planner (--planner auto) or scale the costs")
 
 
 def _run(command: list[str], folder: Path, timeout: float | None) -> tuple[int, str, bool]:
