@@ -16,14 +16,19 @@ from collections.abc import Sequence
 from typing import Any
 
 from .base import (
+    MALFORMED_BODY_ERRORS,
     Image,
     Message,
     ProviderConfigError,
+    ProviderError,
     Reply,
     RetryDecision,
     Usage,
     VLMConfig,
     classify_sdk_error,
+    count_of,
+    malformed_reply,
+    text_of,
     with_images,
     with_retries,
 )
@@ -91,19 +96,34 @@ class AnthropicProvider:
         start = time.perf_counter()
 
         def call():
-            if config.streaming():
-                with client.messages.stream(**kwargs) as stream:
-                    return stream.get_final_message()
-            return client.messages.create(**kwargs)
+            try:
+                if config.streaming():
+                    with client.messages.stream(**kwargs) as stream:
+                        final = stream.get_final_message()
+                else:
+                    final = client.messages.create(**kwargs)
+            except MALFORMED_BODY_ERRORS as exc:
+                raise malformed_reply(exc, "Anthropic messages") from exc
+            return _read(final)
 
-        final, retries = with_retries(call, config, _classify, sleep=self._sleep)
-        text = "".join(getattr(b, "text", "") for b in final.content
-                       if getattr(b, "type", "") == "text")
-        usage = getattr(final, "usage", None)
-        return Reply(text, Usage(getattr(usage, "input_tokens", 0) or 0,
-                                 getattr(usage, "output_tokens", 0) or 0),
-                     time.perf_counter() - start, getattr(final, "model", "") or "", retries,
-                     getattr(final, "stop_reason", "") or "")
+        (text, usage, model, stop), retries = with_retries(call, config, _classify,
+                                                           sleep=self._sleep)
+        return Reply(text, usage, time.perf_counter() - start, model, retries, stop)
+
+
+def _read(final: Any) -> tuple[str, Usage, str, str]:
+    """Text, usage, model and stop reason of a messages reply, checked: the SDK builds its
+    objects without validation, so a server's ``{"content": null}`` reached ``join``."""
+    content = getattr(final, "content", None)
+    if not isinstance(content, list):
+        raise ProviderError("the server's reply is not a readable Anthropic messages reply: "
+                            "it has no list of content blocks")
+    text = "".join(text_of(getattr(block, "text", None)) for block in content
+                   if getattr(block, "type", "") == "text")
+    usage = getattr(final, "usage", None)
+    return (text, Usage(count_of(getattr(usage, "input_tokens", 0)),
+                        count_of(getattr(usage, "output_tokens", 0))),
+            text_of(getattr(final, "model", "")), text_of(getattr(final, "stop_reason", "")))
 
 
 def _classify(exc: BaseException) -> RetryDecision:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import random
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -51,6 +52,17 @@ class Image:
         return hashlib.sha256(self.png).hexdigest()
 
 
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def clean_text(text: str) -> str:
+    """``text`` with lone surrogates (``\\ud800`` in a server's JSON decodes to one) replaced
+    by U+FFFD: they cannot be encoded as UTF-8, so a reply holding one made the next request,
+    the transcript and the written constraints file fail with ``UnicodeEncodeError``. A
+    Python string never holds a valid pair as two code points, so every match is lone."""
+    return _SURROGATE.sub("\ufffd", text) if _SURROGATE.search(text) else text
+
+
 @dataclass(frozen=True, slots=True)
 class Message:
     role: str  # "user" or "assistant"
@@ -60,6 +72,7 @@ class Message:
     def __post_init__(self) -> None:
         if self.role not in ("user", "assistant"):
             raise ValueError(f"a message role is 'user' or 'assistant', not {self.role!r}")
+        object.__setattr__(self, "text", clean_text(self.text))  # what goes to the model
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +89,10 @@ class Reply:
     model: str = ""
     retries: int = 0
     stop_reason: str = ""
+
+    def __post_init__(self) -> None:
+        # every provider's text is clean before anyone stores it or sends it back
+        object.__setattr__(self, "text", clean_text(self.text))
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,6 +169,9 @@ def with_retries(call: Callable[[], T], config: VLMConfig,
             return call(), retries
         except Exception as exc:
             decision = classify(exc)
+            if isinstance(exc, ProviderError) and not decision.retry:
+                exc.retries = retries  # already says what was wrong (a malformed reply)
+                raise
             if not decision.retry or retries >= config.max_retries:
                 what = f"gave up after {retries} retries: " if decision.retry else ""
                 raise ProviderError(f"{what}{type(exc).__name__}: {exc}",
@@ -164,6 +184,34 @@ def with_retries(call: Callable[[], T], config: VLMConfig,
             log.warning("VLM call failed (%s, status %s); retry %d/%d in %.1f s",
                         type(exc).__name__, decision.status, retries, config.max_retries, wait)
             sleep(wait)
+
+
+#: What an SDK raises while it reads a body that is not its API's reply: its stream
+#: accumulators assert on event order, index content blocks, and decode JSON.
+MALFORMED_BODY_ERRORS = (AssertionError, IndexError, KeyError, TypeError, ValueError,
+                         AttributeError, RuntimeError)
+
+
+def malformed_reply(exc: BaseException, api: str) -> ProviderError:
+    """The error for a reply the SDK could not read, saying what was wrong (an empty
+    ``AssertionError`` said nothing)."""
+    if isinstance(exc, AssertionError):
+        detail = "the stream ended before a complete message (no message_start event?)"
+    elif isinstance(exc, ValueError) and "Expecting" in str(exc):
+        detail = f"an event's data is not JSON ({exc})"
+    else:
+        detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    return ProviderError(f"the server's reply is not a readable {api} reply: {detail}")
+
+
+def text_of(value: Any) -> str:
+    """A text field of a reply: the string, or '' for anything else a server sent."""
+    return value if isinstance(value, str) else ""
+
+
+def count_of(value: Any) -> int:
+    """A token count of a reply: a non-negative integer, or 0 for anything else."""
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 
 #: HTTP statuses worth another try: timeout, conflict, rate limit, server errors, overload

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .base import (
+    MALFORMED_BODY_ERRORS,
     Image,
     Message,
     ProviderConfigError,
@@ -23,6 +24,9 @@ from .base import (
     Usage,
     VLMConfig,
     classify_sdk_error,
+    count_of,
+    malformed_reply,
+    text_of,
     with_images,
     with_retries,
 )
@@ -85,32 +89,49 @@ class OpenAIProvider:
         start = time.perf_counter()
 
         def call():
-            if not config.streaming():
-                response = client.chat.completions.create(**kwargs)
-                if not getattr(response, "choices", None):
-                    raise ProviderError("the server's reply has no choices")
-                choice = response.choices[0]
-                usage = response.usage
-                return (choice.message.content or "", choice.finish_reason or "",
-                        response.model or "", usage)
-            text, finish, model, usage, chunks = [], "", "", None, 0
-            for chunk in client.chat.completions.create(stream=True, **kwargs):
-                chunks += 1
-                model = chunk.model or model
-                usage = getattr(chunk, "usage", None) or usage
-                for choice in chunk.choices or ():
-                    text.append(choice.delta.content or "")
-                    finish = choice.finish_reason or finish
-            if not chunks:
-                raise ProviderError("the server's streamed reply had no completion chunks "
-                                    "(not an OpenAI-compatible stream?)")
-            return "".join(text), finish, model, usage
+            try:
+                if not config.streaming():
+                    return _read(client.chat.completions.create(**kwargs))
+                return _read_stream(client.chat.completions.create(stream=True, **kwargs))
+            except MALFORMED_BODY_ERRORS as exc:
+                raise malformed_reply(exc, "OpenAI chat-completions") from exc
 
         (text, finish, model, usage), retries = with_retries(call, config, _classify,
                                                              sleep=self._sleep)
-        return Reply(text, Usage(getattr(usage, "prompt_tokens", 0) or 0,
-                                 getattr(usage, "completion_tokens", 0) or 0),
+        return Reply(text, Usage(count_of(getattr(usage, "prompt_tokens", 0)),
+                                 count_of(getattr(usage, "completion_tokens", 0))),
                      time.perf_counter() - start, model, retries, finish)
+
+
+def _read(response: Any) -> tuple[str, str, str, Any]:
+    """Text, finish reason, model and usage of a completion, checked field by field (the
+    SDK builds its objects without validation)."""
+    choices = getattr(response, "choices", None)
+    if not choices or not isinstance(choices, list):
+        raise ProviderError("the server's reply has no choices")
+    message = getattr(choices[0], "message", None)
+    if message is None:
+        raise ProviderError("the server's reply is not a readable OpenAI chat-completions "
+                            "reply: its first choice has no message")
+    return (text_of(getattr(message, "content", "")),
+            text_of(getattr(choices[0], "finish_reason", "")),
+            text_of(getattr(response, "model", "")), getattr(response, "usage", None))
+
+
+def _read_stream(chunks: Any) -> tuple[str, str, str, Any]:
+    text, finish, model, usage, count = [], "", "", None, 0
+    for chunk in chunks:
+        count += 1
+        model = text_of(getattr(chunk, "model", "")) or model
+        usage = getattr(chunk, "usage", None) or usage
+        choices = getattr(chunk, "choices", None)
+        for choice in choices if isinstance(choices, list) else ():
+            text.append(text_of(getattr(getattr(choice, "delta", None), "content", "")))
+            finish = text_of(getattr(choice, "finish_reason", "")) or finish
+    if not count:
+        raise ProviderError("the server's streamed reply had no completion chunks "
+                            "(not an OpenAI-compatible stream?)")
+    return "".join(text), finish, model, usage
 
 
 def _classify(exc: BaseException) -> RetryDecision:

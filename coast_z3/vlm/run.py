@@ -18,10 +18,11 @@ from typing import Any
 
 from ..constraints.loader import load_constraints
 from ..domains.registry import get_domain
-from ..errors import CoastZ3Error
+from ..errors import CoastZ3Error, SourceError
 from ..refine.solve import solve
 from ..streams.language import INF, Certificate, Solution
 from ..streams.problem import load, named_problem
+from ..textfile import read_text_file
 from .base import (
     DEFAULT_MAX_TOKENS,
     DEFAULT_TIMEOUT_S,
@@ -36,6 +37,7 @@ from .reasoner import ReasonerLimits, VisualReasoner
 from .transcript import Transcript
 
 VLM_METHODS = ("viz-coast", "no-feedback", "vlm-only")
+MAX_SCRIPT_BYTES = 16_000_000  # a scripted conversation's replies, as JSON
 
 
 def make_provider(name: str, *, model: str | None = None, base_url: str | None = None,
@@ -57,10 +59,13 @@ def make_provider(name: str, *, model: str | None = None, base_url: str | None =
         if script is None:
             raise ProviderConfigError("the scripted provider needs --script FILE (a JSON list "
                                       "of reply texts)")
+        text = read_text_file(script, max_bytes=MAX_SCRIPT_BYTES, error=SourceError,
+                              what="script")
         try:
-            replies = json.loads(Path(script).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as error:
-            raise ProviderConfigError(f"cannot read the script {script}: {error}") from None
+            replies = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as error:
+            why = "nested too deeply" if isinstance(error, RecursionError) else str(error)
+            raise ProviderConfigError(f"cannot read the script {script}: {why}") from None
         if not isinstance(replies, list) or not all(isinstance(r, str) for r in replies):
             raise ProviderConfigError(f"{script}: a script is a JSON list of strings")
         return create_provider("scripted", replies=replies, config=config), config
