@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from coast_z3.jsonl import open_for_append
+
 RECHECK = 0.005  # radians: finer than the planner's own final check (0.01)
 
 
@@ -185,7 +187,7 @@ def run(out: Path, quick: bool, seed: int, log=print) -> list[dict]:
     try:
         def write(row: dict) -> None:
             rows.append(row)
-            with open(out, "a", encoding="utf-8") as handle:
+            with open_for_append(out) as handle:  # a torn last row is cut first
                 handle.write(json.dumps(row) + "\n")
 
         if ("checks", None, None) not in done:

@@ -29,6 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from coast_z3.jsonl import open_for_append
+
 BACKENDS = {
     "z3-seq": ("z3", {"encoding": "seq"}),
     "z3-exists": ("z3", {"encoding": "exists"}),
@@ -317,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
         f"coast-z3-planners-{'quick' if args.quick else 'full'}-{os.getpid()}.jsonl")
     rows = _load(out)
     done = {(r["task"], r["backend"]) for r in rows}
-    with out.open("a", encoding="utf-8") as sink:
+    with open_for_append(out) as sink:  # a torn last row (kill -9) is cut first
         for spec in tasks(args.quick):
             for backend in chosen:
                 if (spec["task"], backend) in done:

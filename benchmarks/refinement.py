@@ -22,6 +22,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from coast_z3.jsonl import open_for_append
+
 METHODS = ("incremental", "viz-coast", "coast+z3", "coast+fd", "coast+z3/flags",
            "coast+fd/flags")
 #: methods that fix their own planner (the paper's baseline names)
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         rules = Path(tmp) / "toy_rules.py"
         rules.write_text(toy.REFERENCE_CONSTRAINTS, encoding="utf-8")
-        with out.open("a", encoding="utf-8") as sink:
+        with open_for_append(out) as sink:  # a torn last row (kill -9) is cut first
             for n in sizes:
                 for seed in seeds:
                     for method in METHODS:

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..jsonl import read_jsonl
+from ..jsonl import open_for_append, read_jsonl
 from .base import Image, Message, Reply, VLMConfig, VLMProvider, with_images
 
 
@@ -35,7 +35,7 @@ class Transcript:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.images_dir = self.path.with_name(self.path.name + ".images")
-        self._handle = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - long-lived
+        self._handle = open_for_append(self.path)  # long-lived; a torn last line is cut
         self.turns = 0
 
     def write(self, kind: str, **data: Any) -> None:
