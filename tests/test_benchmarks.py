@@ -54,3 +54,12 @@ def test_motion_benchmark_summary_and_resume(tmp_path):
     assert summary["rrt_success_rate"] == 1.0 and summary["rrt_over_ompl_median"] == 0.5
     assert summary["path_recheck_pass_rate"] == 1.0
     assert "ours / OMPL median planning time: 0.50x" in bench.table(summary)
+
+
+def test_hostile_sweep_finds_no_internal_error():
+    bench = _module("hostile")
+    results = bench.sweep(quick=True, seed=1, cli=0)
+    assert all(c["internal_errors"] == 0 for c in results.values()), bench.table(results)
+    assert all(c["tried"] > 0 and c["safe_failures"] > 0 for c in results.values())
+    assert sum(c["accepted"] for c in results.values()) > 0  # valid inputs still pass
+    assert "internal errors" in bench.table(results)

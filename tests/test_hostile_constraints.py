@@ -206,3 +206,21 @@ def test_the_reference_file_still_loads_by_every_route(domain, tmp_path):
     path.write_text(toy.REFERENCE_CONSTRAINTS)
     untrusted = load_constraints(path, domain, trusted=False, limits=LIMITS)
     assert untrusted.to_dict() == load_constraints(path, domain).to_dict()
+
+
+def test_hostile_code_in_vlm_replies_is_debugged_not_a_crash(tmp_path, capsys):
+    from coast_z3.cli import main
+
+    sum_chain = HEAD + "    x = " + "+".join(["1"] * 100_000) + "\n"
+    invert_chain = HEAD + ("    x = c.fact('holding', 'red')\n    for i in range(985):\n"
+                           "        x = ~x\n    c.never(x)\n")
+    replies = ["analysis", *(f"```python\n{code}```" for code in (sum_chain, invert_chain)),
+               f"```python\n{toy.REFERENCE_CONSTRAINTS}```"]
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps(replies))
+    out = tmp_path / "c.py"
+    code = main(["infer", "--provider", "scripted", "--script", str(script), "--out", str(out),
+                 "--json"])
+    payload = json.loads(capsys.readouterr().out)
+    assert code == 0 and payload["stats"]["versions"] == 3
+    assert out.read_text() == toy.REFERENCE_CONSTRAINTS  # the hostile versions never saved
