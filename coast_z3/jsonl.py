@@ -13,15 +13,21 @@ import json
 import os
 from typing import IO, Any
 
+from .errors import SourceError
+from .textfile import open_regular_file
+
 
 def read_jsonl(path: str | os.PathLike, *, missing_ok: bool = False) -> list[dict[str, Any]]:
     """The records of ``path``; a line that is not JSON (a write cut short) is skipped. A
-    missing file is an error, or no records with ``missing_ok``."""
+    missing file, or one that is not a regular file, is a :class:`SourceError`; a missing
+    one gives no records with ``missing_ok``."""
     if missing_ok and not os.path.exists(path):
         return []
     records = []
-    # errors="replace": a line torn inside a multi-byte character is then just not JSON
-    with open(path, encoding="utf-8", errors="replace") as handle:
+    # a regular file only (a FIFO hung, /dev/zero filled memory); errors="replace": a line
+    # torn inside a multi-byte character is then just not JSON
+    fd = open_regular_file(path, error=SourceError, what="JSONL file")
+    with open(fd, encoding="utf-8", errors="replace") as handle:
         for line in handle:
             line = line.strip()
             if not line:

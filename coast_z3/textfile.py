@@ -25,19 +25,9 @@ def read_text_file(path: str | os.PathLike, *, max_bytes: int, error: type[Sourc
     """The UTF-8 text of the regular file ``path`` (a leading byte-order mark dropped), at
     most ``max_bytes`` long; anything else raises ``error`` naming the file."""
     filename = os.fspath(path)
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) \
-        | getattr(os, "O_CLOEXEC", 0)
-    try:
-        fd = os.open(filename, flags)
-    except FileNotFoundError:
-        raise error(f"cannot read the {what}: no such file", filename=filename) from None
-    except OSError as exc:
-        raise error(f"cannot read the {what}: {exc.strerror}", filename=filename) from None
+    fd = open_regular_file(filename, error=error, what=what)
     try:
         info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            kind = next((name for test, name in _KINDS if test(info.st_mode)), "not a file")
-            raise error(f"the {what} is {kind}, not a regular file", filename=filename)
         if info.st_size > max_bytes:
             raise error(f"the {what} is {_size(info.st_size)}, more than the limit of "
                         f"{_size(max_bytes)}", filename=filename)
@@ -50,6 +40,32 @@ def read_text_file(path: str | os.PathLike, *, max_bytes: int, error: type[Sourc
         raise error(f"the {what} is more than the limit of {_size(max_bytes)}",
                     filename=filename)
     return decode_utf8(data, filename=filename, error=error, what=what)
+
+
+def open_regular_file(path: str | os.PathLike, *, error: type[SourceError],
+                      what: str = "file") -> int:
+    """A descriptor of ``path`` opened for reading without blocking (a FIFO with no writer
+    does not hang the open), checked to be a regular file; anything else raises ``error``.
+    The caller closes it."""
+    filename = os.fspath(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) \
+        | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(filename, flags)
+    except FileNotFoundError:
+        raise error(f"cannot read the {what}: no such file", filename=filename) from None
+    except OSError as exc:
+        raise error(f"cannot read the {what}: {exc.strerror}", filename=filename) from None
+    try:
+        mode = os.fstat(fd).st_mode
+    except OSError as exc:
+        os.close(fd)
+        raise error(f"cannot read the {what}: {exc.strerror}", filename=filename) from None
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        kind = next((name for test, name in _KINDS if test(mode)), "not a file")
+        raise error(f"the {what} is {kind}, not a regular file", filename=filename)
+    return fd
 
 
 def _read_at_most(fd: int, limit: int) -> bytes:

@@ -93,7 +93,8 @@ def test_fifo_domain_through_plan(tmp_path):
     assert "FIFO" in assert_clean_failure(result, pipe, located=False)
 
 
-@pytest.mark.parametrize("kind", ["device", "big", "binary"])
+@pytest.mark.parametrize("kind", [pytest.param("device", marks=pytest.mark.slow),
+                                  pytest.param("big", marks=pytest.mark.slow), "binary"])
 def test_hostile_constraints_files_through_check(kind, tmp_path):
     path = tmp_path / "c.py"
     if kind == "device":

@@ -51,9 +51,17 @@ def _provider(name, server, **config):
                                                   **config), sleep=lambda s: None)
 
 
-@pytest.mark.parametrize("stream", [False, True])
-@pytest.mark.parametrize("name", ["anthropic", "openai"])
-@pytest.mark.parametrize("body", sorted(BODIES))
+#: the cases the default suite runs (one per failure mode); -m slow runs the whole matrix
+QUICK = {("anthropic", True, "sse-delta-first"), ("anthropic", False, "content-null"),
+         ("anthropic", True, "sse-bad-index"), ("openai", True, "openai-garbage"),
+         ("openai", False, "choice-without-message"), ("openai", True, "empty")}
+MATRIX = [pytest.param(name, stream, body, marks=() if (name, stream, body) in QUICK
+                       else pytest.mark.slow)
+          for name in ("anthropic", "openai") for stream in (False, True)
+          for body in sorted(BODIES)]
+
+
+@pytest.mark.parametrize("name, stream, body", MATRIX)
 def test_malformed_bodies_are_provider_errors_that_say_what_was_wrong(server, name, stream,
                                                                        body):
     server.outcomes = [Outcome(raw=BODIES[body])]

@@ -62,3 +62,18 @@ def test_a_resumed_transcript_appends_after_a_torn_record(tmp_path):
     with Transcript(path) as transcript:
         transcript.write("note", text="second")
     assert [r["text"] for r in read_transcript(path)] == ["first", "second"]
+
+
+def test_reading_a_fifo_or_a_device_is_a_typed_error_not_a_hang(tmp_path, capsys):
+    import os
+
+    from coast_z3.cli import main
+    from coast_z3.errors import SourceError
+
+    pipe = tmp_path / "pipe.jsonl"
+    os.mkfifo(pipe)
+    for path in (pipe, "/dev/zero", tmp_path):
+        with pytest.raises(SourceError, match="not a regular file"):
+            read_jsonl(path)
+    assert main(["transcript", "show", "/dev/zero"]) == 2
+    assert "not a regular file" in capsys.readouterr().err
