@@ -133,3 +133,30 @@ def test_a_malformed_stream_through_infer_is_one_line_that_says_why(server, tmp_
     assert code == 1 and len(out.splitlines()) == 1
     assert "VLM call failed: the server's reply is not a readable Anthropic messages reply: " \
            "the stream ended before a complete message" in out
+
+
+@pytest.mark.parametrize("records", [
+    ["[1, 2]", '"text"', '{"kind": "request"}'],
+    ['{"kind": "request", "turn": 1, "messages": [5]}'],
+    ['{"kind": "request", "turn": 1, "messages": [{"role": "user", "text": "hi", "images": []}]}',
+     '{"kind": "reply", "turn": 1, "text": 7, "usage": "many"}'],
+], ids=["not-records", "message-not-a-record", "reply-without-text"])
+def test_a_hostile_replay_transcript_is_a_provider_error(tmp_path, records):
+    from coast_z3.vlm.scripted import ReplayProvider
+
+    path = tmp_path / "t.jsonl"
+    path.write_text("\n".join(records) + "\n")
+    with pytest.raises(ProviderError):
+        ReplayProvider(path).chat([Message("user", "hi")])
+
+
+def test_a_replay_reply_with_odd_fields_still_replays(tmp_path):
+    from coast_z3.vlm.scripted import ReplayProvider
+
+    path = tmp_path / "t.jsonl"
+    path.write_text(
+        '{"kind": "request", "turn": 1, "messages": [{"role": "user", "text": "hi", '
+        '"images": []}]}\n{"kind": "reply", "turn": 1, "text": "ok\\ud800", "usage": [], '
+        '"latency_s": "slow", "retries": -3, "model": 5}\n')
+    reply = ReplayProvider(path).chat([Message("user", "hi")])
+    assert (reply.text, reply.retries, reply.model, reply.latency_s) == ("ok\ufffd", 0, "", 0.0)

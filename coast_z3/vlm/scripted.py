@@ -13,7 +13,17 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 
-from .base import Image, Message, ProviderError, Reply, Usage, VLMConfig, with_images
+from .base import (
+    Image,
+    Message,
+    ProviderError,
+    Reply,
+    Usage,
+    VLMConfig,
+    count_of,
+    text_of,
+    with_images,
+)
 from .transcript import message_record, read_transcript
 
 ScriptItem = str | Callable[[list[Message]], str]
@@ -50,10 +60,13 @@ class ReplayProvider:
                  config: VLMConfig | None = None, strict: bool = True) -> None:
         if transcript is None:
             raise ProviderError("the replay provider needs a transcript file (--transcript)")
-        records = read_transcript(transcript)
         self.path = os.fspath(transcript)
-        self.requests = [r for r in records if r.get("kind") == "request"]
-        self.replies = {r["turn"]: r for r in records if r.get("kind") == "reply"}
+        # a transcript is a file like any other: records of the wrong shape are skipped
+        # (requests) or refused when their turn comes (replies), never a traceback
+        records = [r for r in read_transcript(transcript) if isinstance(r, dict)]
+        self.requests = [r for r in records if r.get("kind") == "request"
+                         and isinstance(r.get("messages"), list)]
+        self.replies = {r.get("turn"): r for r in records if r.get("kind") == "reply"}
         self.strict = strict
         self.config = config
         self.position = 0
@@ -66,7 +79,7 @@ class ReplayProvider:
                                 f"{len(self.requests)} request(s); this run asks for more")
         recorded = self.requests[self.position]
         self.position += 1
-        turn = recorded["turn"]
+        turn = recorded.get("turn")
         sent = [message_record(m) for m in messages]
         if self.strict and (recorded.get("system", "") != system
                             or recorded["messages"] != sent):
@@ -77,11 +90,16 @@ class ReplayProvider:
         if reply is None:
             raise ProviderError(f"turn {turn} of {self.path} has no recorded reply (the "
                                 "recorded run failed or was interrupted there)")
-        usage = reply.get("usage", {})
-        return Reply(reply["text"], Usage(usage.get("input_tokens", 0),
-                                          usage.get("output_tokens", 0)),
-                     float(reply.get("latency_s", 0.0)), reply.get("model", ""),
-                     int(reply.get("retries", 0)), reply.get("stop_reason", ""))
+        usage = reply.get("usage")
+        usage = usage if isinstance(usage, dict) else {}
+        latency = reply.get("latency_s", 0.0)
+        if not isinstance(reply.get("text"), str):
+            raise ProviderError(f"turn {turn} of {self.path}: the recorded reply has no text")
+        return Reply(reply["text"], Usage(count_of(usage.get("input_tokens", 0)),
+                                          count_of(usage.get("output_tokens", 0))),
+                     float(latency) if isinstance(latency, (int, float)) else 0.0,
+                     text_of(reply.get("model", "")), count_of(reply.get("retries", 0)),
+                     text_of(reply.get("stop_reason", "")))
 
 
 def _difference(recorded: dict, system: str, sent: list[dict]) -> str:
@@ -91,6 +109,8 @@ def _difference(recorded: dict, system: str, sent: list[dict]) -> str:
         return f"{len(sent)} messages instead of {len(recorded['messages'])}"
     for index, (old, new) in enumerate(zip(recorded["messages"], sent)):
         if old != new:
+            if not isinstance(old, dict):
+                return f"message {index}: not a message record"
             field = next(k for k in ("role", "text", "images") if old.get(k) != new.get(k))
             return f"message {index}: {field}"
     return "unknown"
