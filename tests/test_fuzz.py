@@ -104,7 +104,7 @@ def test_any_object_name_is_a_pddl_name_or_a_typed_error(name):
         problem = parse_problem(problem_text, domain, "fuzz-problem.pddl")
     except CoastZ3Error:
         return
-    assert all(re.fullmatch(r"[a-z][a-z0-9_-]*", o.name, re.ASCII) for o in problem.objects)
+    assert all(re.fullmatch(r"@?[a-z][a-z0-9_-]*", o.name, re.ASCII) for o in problem.objects)
 
 
 @settings(settings.get_profile("fuzz"), max_examples=60)

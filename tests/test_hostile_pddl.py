@@ -91,13 +91,27 @@ def _cost_problem(obj: str = "o", start: str = "0") -> str:
             f"\n(:goal (p {obj})) (:metric minimize (total-cost)))")
 
 
-@pytest.mark.parametrize("name", ["é", "caf\u00e9", "o.b", "o#", "1a", "@aux1", "#o1",
-                                  "\uff4f", "o\u200b", "_o"])
+@pytest.mark.parametrize("name", ["é", "caf\u00e9", "o.b", "o#", "1a", "@", "@1", "a@b",
+                                  "#o1", "\uff4f", "o\u200b", "_o"])
 def test_names_outside_pddl_are_refused_for_every_backend(name):
     domain = parse_domain(COSTS.replace("COST", "1"), "d.pddl")
     with pytest.raises(PDDLSyntaxError, match="not a valid PDDL name") as info:
         parse_problem(_cost_problem(name), domain, "p.pddl")
     assert (info.value.line, info.value.column) == (1, 43)
+
+
+def test_names_reserved_for_our_auxiliary_facts_are_refused():
+    with pytest.raises(PDDLSyntaxError, match="reserved"):
+        parse_domain("(define (domain d) (:predicates (@aux1)))", "d.pddl")
+
+
+@pytest.mark.parametrize("planner", ["auto", "fd"])
+def test_pddlstream_constants_with_an_at_sign_plan_with_every_backend(planner):
+    # PDDLStream's own TAMP domains declare (:constants @sink @stove)
+    text = DOMAIN.replace("(:predicates", "(:constants @sink) (:predicates")
+    domain = parse_domain(text, "d.pddl")
+    problem = parse_problem(_problem("(and (q) (p @sink))", init="(p o) (p @sink)"), domain)
+    assert solve_task(planner, ground(domain, problem)).status.solved
 
 
 @pytest.mark.parametrize("where", ["(:types é - object)", "(:types a - é)",

@@ -63,6 +63,7 @@ from .model import (
     is_variable,
 )
 from .sexpr import Node, SList, Symbol, read
+from .task import AUX_PREFIX
 
 SUPPORTED_REQUIREMENTS = frozenset({
     ":strips", ":typing", ":negative-preconditions", ":equality", ":disjunctive-preconditions",
@@ -81,17 +82,19 @@ _NUMERIC_EFFECTS = frozenset({"decrease", "assign", "scale-up", "scale-down"})
 #: is some 1.6 GB: beyond any planning benchmark (the largest IPC problems are a few MB),
 #: still short of exhausting a laptop, and refused before a byte is read.
 MAX_PDDL_BYTES = 32_000_000
-#: PDDL's names: an ASCII letter, then letters, digits, '-' and '_'. Backends disagreed on
-#: anything else (a non-ASCII object name planned with pysat and broke Fast Downward), and
-#: our own generated names ('@aux3', '#o1') stay out of the users' name space.
-_NAME = re.compile(r"[a-z][a-z0-9_-]*", re.ASCII)
+#: PDDL's names: an ASCII letter, then letters, digits, '-' and '_'; a leading '@' too, as
+#: PDDLStream's domains write constants ('@sink', '@world'). Backends disagreed on anything
+#: else (a non-ASCII object name planned with pysat and broke Fast Downward), and our own
+#: generated names ('#o1'; '@aux3', refused below) stay out of the users' name space.
+_NAME = re.compile(r"@?[a-z][a-z0-9_-]*", re.ASCII)
 #: PDDL's numbers, non-negative since numbers here are action costs: digits, optionally a
 #: point and more digits. Python's float() also took '.5', '1_000', '1e-400' and 'inf'.
 _NUMBER = re.compile(r"[0-9]+(?:\.[0-9]+)?", re.ASCII)
 #: The largest number accepted. Fast Downward's heuristics treat 10^8 as infinite, and a
 #: 32-digit cost made it fail; a million per action leaves room for long plans.
 MAX_NUMBER = 1_000_000
-_NAME_RULE = "a name is an ASCII letter followed by letters, digits, '-' or '_'"
+_NAME_RULE = ("a name is an ASCII letter (or '@' and a letter) followed by letters, digits, "
+              "'-' or '_'")
 _RESERVED = frozenset({"and", "or", "not", "imply", "exists", "forall", "when", "=", "either"})
 
 
@@ -166,6 +169,9 @@ class _Parser:
         if not _NAME.fullmatch(text):
             raise self.error(PDDLSyntaxError, node, f"{symbol.raw!r} is not a valid PDDL name "
                              f"for {what}: {_NAME_RULE}")
+        if text.startswith(AUX_PREFIX):
+            raise self.error(PDDLSyntaxError, node, f"{symbol.raw!r}: names starting with "
+                             f"{AUX_PREFIX!r} are reserved for coast-z3's auxiliary facts")
         return text
 
     def expect_length(self, node: SList, size: int, what: str) -> None:
