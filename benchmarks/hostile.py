@@ -57,7 +57,8 @@ CHARACTERS = string.ascii_letters + string.digits + "-_.+#@?:;é\u0661\uff4f\u20
 
 
 def _mutate(text: str, rng: random.Random) -> str:
-    tokens = TOKEN.findall(text)
+    # comments go first: joined onto one line, a header comment swallowed the whole file
+    tokens = TOKEN.findall(re.sub(r";[^\n]*", "", text))
     kind = rng.choice(["truncate", "swap", "delete", "insert", "duplicate", "nest"])
     if kind == "truncate":
         return text[:rng.randrange(len(text) + 1)]

@@ -28,7 +28,8 @@ settings.register_profile("fuzz", max_examples=250, deadline=None, database=None
 
 
 def _mutate(text: str, data) -> str:
-    tokens = TOKEN.findall(text)
+    # comments go first: joined onto one line, a header comment swallowed the whole file
+    tokens = TOKEN.findall(re.sub(r";[^\n]*", "", text))
     kind = data.draw(st.sampled_from(["truncate", "swap", "delete", "insert", "duplicate"]))
     if kind == "truncate":
         return text[: data.draw(st.integers(0, len(text)))]
