@@ -13,7 +13,7 @@ style) parse too; everything is then of type ``object``.
 
 from __future__ import annotations
 
-import math
+import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -28,6 +28,7 @@ from ..errors import (
     UnknownType,
     UnsupportedRequirement,
 )
+from ..textfile import read_text_file
 from .model import (
     OBJECT,
     Action,
@@ -62,6 +63,7 @@ from .model import (
     is_variable,
 )
 from .sexpr import Node, SList, Symbol, read
+from .task import AUX_PREFIX
 
 SUPPORTED_REQUIREMENTS = frozenset({
     ":strips", ":typing", ":negative-preconditions", ":equality", ":disjunctive-preconditions",
@@ -76,6 +78,24 @@ KNOWN_UNSUPPORTED = frozenset({
 _NUMERIC_COMPARISONS = frozenset({"<", "<=", ">", ">="})
 _NUMERIC_EFFECTS = frozenset({"decrease", "assign", "scale-up", "scale-down"})
 TOTAL_COST = "total-cost"
+#: The largest PDDL file read. Parsed, a file takes about 50 bytes of memory per byte of
+#: text (a token object per name; measured 400 MB for 8 MB of objects and facts), so 32 MB
+#: is some 1.6 GB: beyond any planning benchmark (the largest IPC problems are a few MB),
+#: still short of exhausting a laptop, and refused before a byte is read.
+MAX_PDDL_BYTES = 32_000_000
+#: PDDL's names: an ASCII letter, then letters, digits, '-' and '_'; a leading '@' too, as
+#: PDDLStream's domains write constants ('@sink', '@world'). Backends disagreed on anything
+#: else (a non-ASCII object name planned with pysat and broke Fast Downward), and our own
+#: generated names ('#o1'; '@aux3', refused below) stay out of the users' name space.
+_NAME = re.compile(r"@?[a-z][a-z0-9_-]*", re.ASCII)
+#: PDDL's numbers, non-negative since numbers here are action costs: digits, optionally a
+#: point and more digits. Python's float() also took '.5', '1_000', '1e-400' and 'inf'.
+_NUMBER = re.compile(r"[0-9]+(?:\.[0-9]+)?", re.ASCII)
+#: The largest number accepted. Fast Downward's heuristics treat 10^8 as infinite, and a
+#: 32-digit cost made it fail; a million per action leaves room for long plans.
+MAX_NUMBER = 1_000_000
+_NAME_RULE = ("a name is an ASCII letter (or '@' and a letter) followed by letters, digits, "
+              "'-' or '_'")
 _RESERVED = frozenset({"and", "or", "not", "imply", "exists", "forall", "when", "=", "either"})
 
 
@@ -105,16 +125,8 @@ def load_problem(path: str | Path, domain: Domain) -> Problem:
 
 
 def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PDDLSyntaxError("file not found", filename=str(path)) from None
-    except UnicodeDecodeError as error:
-        raise PDDLSyntaxError(f"not a UTF-8 text file ({error.reason} at byte {error.start})",
-                              filename=str(path)) from None
-    except OSError as error:
-        raise PDDLSyntaxError(f"cannot read the file: {error.strerror}",
-                              filename=str(path)) from None
+    return read_text_file(path, max_bytes=MAX_PDDL_BYTES, error=PDDLSyntaxError,
+                          what="PDDL file")
 
 
 # --------------------------------------------------------------------------- shared machinery
@@ -155,6 +167,12 @@ class _Parser:
         text = symbol.text
         if text.startswith((":", "?")) or text in _RESERVED or text == "-":
             raise self.error(PDDLSyntaxError, node, f"expected {what}, found {symbol.raw!r}")
+        if not _NAME.fullmatch(text):
+            raise self.error(PDDLSyntaxError, node, f"{symbol.raw!r} is not a valid PDDL name "
+                             f"for {what}: {_NAME_RULE}")
+        if text.startswith(AUX_PREFIX):
+            raise self.error(PDDLSyntaxError, node, f"{symbol.raw!r}: names starting with "
+                             f"{AUX_PREFIX!r} are reserved for coast-z3's auxiliary facts")
         return text
 
     def expect_length(self, node: SList, size: int, what: str) -> None:
@@ -201,6 +219,8 @@ class _Parser:
                 if index + 1 >= len(items):
                     raise self.error(PDDLSyntaxError, symbol, "expected a type after '-'")
                 type_node = items[index + 1]
+                if not check_types and isinstance(type_node, Symbol):
+                    self.expect_name(type_node, "a supertype")  # may be declared implicitly
                 types = self.parse_type_ref(type_node) if check_types else (
                     (type_node.text,) if isinstance(type_node, Symbol) else (OBJECT,))
                 result.extend((TypedName(s.text, types), s) for s in pending)
@@ -214,6 +234,9 @@ class _Parser:
                 self.expect_name(symbol, what)
             elif len(symbol.text) < 2:
                 raise self.error(PDDLSyntaxError, symbol, "a variable needs a name after '?'")
+            elif not _NAME.fullmatch(symbol.text, 1):
+                raise self.error(PDDLSyntaxError, symbol, f"{symbol.raw!r} is not a valid "
+                                 f"variable: '?' and a name ({_NAME_RULE})")
             pending.append(symbol)
             index += 1
         result.extend((TypedName(s.text, (OBJECT,)), s) for s in pending)
@@ -620,9 +643,6 @@ class _DomainParser(_Parser):
         amount: float | FunctionTerm
         if isinstance(amount_node, Symbol):
             amount = _number(self, amount_node)
-            if amount < 0:
-                raise self.error(PDDLSemanticError, amount_node, "action costs must not be "
-                                 "negative")
         else:
             amount = self.function_term(amount_node, scope)
         return IncreaseCost(amount, target)
@@ -646,14 +666,19 @@ class _DomainParser(_Parser):
 
 
 def _number(parser: _Parser, symbol: Symbol) -> float:
-    try:
-        value = float(symbol.text)
-    except ValueError:
-        raise parser.error(PDDLSyntaxError, symbol, f"expected a number, found "
-                           f"{symbol.raw!r}") from None
-    if not math.isfinite(value):
-        raise parser.error(PDDLSyntaxError, symbol, f"expected a finite number, found "
-                           f"{symbol.raw!r}")
+    """A cost or function value: PDDL's number syntax, non-negative, at most MAX_NUMBER, so
+    that every backend reads the same value (this is the one check of numbers)."""
+    text = symbol.text
+    if text.startswith("-") and _NUMBER.fullmatch(text, 1):
+        raise parser.error(PDDLSemanticError, symbol, f"action costs must not be negative, "
+                           f"found {symbol.raw}")
+    if not _NUMBER.fullmatch(text):
+        raise parser.error(PDDLSyntaxError, symbol, f"expected a number (digits, optionally "
+                           f"'.' and digits, such as 3 or 2.5), found {symbol.raw!r}")
+    value = float(text)
+    if value > MAX_NUMBER:
+        raise parser.error(PDDLSemanticError, symbol, f"the number {symbol.raw} is larger "
+                           f"than {MAX_NUMBER:,}, the largest cost every planner can use")
     return value
 
 
@@ -694,13 +719,15 @@ class _ProblemParser(_Parser):
         if ":requirements" in by_head:
             requirements = self.check_requirements(by_head[":requirements"])
         objects: list[TypedName] = []
+        listed: set[str] = set()  # a set: the list scan was quadratic (100k objects > 120 s)
         if ":objects" in by_head:
             for obj, symbol in self.parse_typed_list(by_head[":objects"].items[1:],
                                                      variables=False, what="object"):
-                if any(o.name == obj.name for o in objects):
+                if obj.name in listed:
                     raise self.error(DuplicateName, symbol, f"object {symbol.raw!r} is declared "
                                      "twice")
                 self.declare_object(obj, symbol, "object")
+                listed.add(obj.name)
                 objects.append(obj)
         init: list[Atom] = []
         numeric: dict[FunctionTerm, float] = {}
