@@ -33,8 +33,9 @@ from pddlstream.language.generator import from_gen_fn, from_test
 from coast_z3.domains import toy
 made = toy.parts(blocks, seed)
 stream_map = {"sample-pose": from_gen_fn(made.sample_pose), "test-cfree": from_test(made.cfree)}
-problem = PDDLProblem(toy.DOMAIN, made.constant_map, toy.STREAMS, stream_map, list(made.init),
-                      made.goal)
+# PDDLStream's constant_map may only name the domain's :constants (the toy has none): the
+# values stand for themselves, as coast-z3's generated names do
+problem = PDDLProblem(toy.DOMAIN, {}, toy.STREAMS, stream_map, list(made.init), made.goal)
 start = time.perf_counter()
 plan, cost, _ = solve(problem, algorithm=algorithm, max_time=120, verbose=False)
 solve_s = time.perf_counter() - start
