@@ -618,6 +618,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     if getattr(args, "time_limit", None) is not None and args.time_limit <= 0:
         parser.error("--time-limit must be positive")
+    from . import progress
+
+    line = None if args.verbose else progress.attach()
     try:
         return args.func(args)
     except CoastZ3Error as error:  # bad input: the message says where and what, no traceback
@@ -634,6 +637,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.write(json.dumps(_result_payload(
                 "error", f"internal error: {type(error).__name__}: {error}")) + "\n")
         return EXIT_INTERNAL
+    finally:
+        progress.detach(line)
 
 
 if __name__ == "__main__":  # pragma: no cover

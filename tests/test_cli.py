@@ -306,3 +306,28 @@ def test_solve_prints_named_values_and_logs_the_loop_with_v(capsys, caplog):
     assert any(r.message.startswith("plan 1: ") for r in caplog.records)
     assert any(r.message.startswith("refinement failure 1: ") for r in caplog.records)
     assert any(r.message.startswith("learned: never ") for r in caplog.records)
+
+
+def test_a_long_solve_shows_one_progress_line_on_a_terminal():
+    import io
+    import logging
+
+    from coast_z3 import progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen = Terminal()
+    line = progress.attach(screen)
+    assert line is not None and progress.attach(io.StringIO()) is None  # pipes get none
+    line.after_s = 0.0
+    log = logging.getLogger("coast_z3.refine")
+    log.info("plan %d: %s", 1, "(pick a)")
+    log.info("refinement failure %d: %s", 1, "no IK")
+    log.info("learned: never (pick a) when always")
+    progress.detach(line)
+    shown = screen.getvalue()
+    assert shown.startswith("\rsolving: 1 plan(s), 0 refinement failure(s)")
+    assert "\rsolving: 1 plan(s), 1 refinement failure(s)" in shown and shown.endswith("\n")
+    assert log.propagate and log.level == logging.NOTSET  # as it was

@@ -400,6 +400,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
         stats.update(samplers.summary(), refinement_failures=len(failures),
                      queue_left=len(queue))
         stats.update(clock.stats())
+        TRACE.info("finished: %s (%s)", status, reason)
         stats.update(backend_stats(task_planner))
         return RefinementResult(plan, status, reason, failures, stats)
 

@@ -598,6 +598,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
         stats.update(samplers.summary(), refinement_failures=len(failures),
                      constraints_at_end=len(constraints.constraints))
         stats.update(clock.stats())
+        LOG.info("finished: %s (%s)", status, reason)
         stats.update(backend_stats(task_planner))
         for counter in ("revisions", "relaxations", "repairs"):
             if hasattr(method, counter):
