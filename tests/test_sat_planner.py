@@ -141,7 +141,7 @@ def test_unsolvable_within_horizon_and_unreachable_goal():
     problem = parse_problem("(define (problem x) (:domain u) (:goal (and (p) (q))))", domain)
     result = create_planner("z3", max_horizon=6).solve(ground(domain, problem))
     assert result.status is PlanStatus.UNSOLVABLE_WITHIN_HORIZON
-    assert "horizon 6" in result.reason
+    assert "up to 6 steps" in result.reason and "not a proof" in result.reason
     problem = parse_problem("(define (problem y) (:domain u) (:goal (and (q) (not (r)))))",
                             domain)
     result = create_planner("pysat").solve(ground(domain, problem))

@@ -230,3 +230,15 @@ def test_fresh_optimistic_copies_keep_earlier_names():
     assert [r.copy for r in poses] == [0, 1] and poses[0].outputs == pose.outputs
     assert poses[1].outputs != pose.outputs  # a fresh optimistic sample
     assert len({r.key for r in again.results}) == len(again.results)
+
+
+def test_an_error_in_a_stream_file_read_with_read_names_that_file(tmp_path):
+    from coast_z3 import PDDLProblem, read, solve
+    from coast_z3.domains import toy
+    from coast_z3.errors import StreamError
+
+    path = tmp_path / "mini_stream.pddl"
+    path.write_text("(define (stream s)\n  (:stream bad :inputs (?x)\n    :outputz (?y)))\n")
+    problem = PDDLProblem(toy.DOMAIN, {}, read(str(path)), {}, [], ("HandEmpty",))
+    with pytest.raises(StreamError, match=r"^mini_stream\.pddl:3:5: "):
+        solve(problem)

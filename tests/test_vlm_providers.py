@@ -201,3 +201,14 @@ def test_options_reach_the_sdk_clients():
     assert openai._client.timeout == 9
     with pytest.raises(ProviderConfigError, match="at least 1024"):
         make_provider("anthropic", api_key="k", thinking_budget=10)
+
+
+def test_a_provider_that_gives_up_names_the_server_it_tried():
+    from coast_z3.vlm.base import ProviderError, RetryDecision, VLMConfig, with_retries
+
+    def dead():
+        raise ConnectionError("connection refused")
+
+    with pytest.raises(ProviderError, match=r"server http://127\.0\.0\.1:9/v1"):
+        with_retries(dead, VLMConfig(max_retries=1), lambda exc: RetryDecision(True),
+                     sleep=lambda s: None, endpoint="http://127.0.0.1:9/v1")

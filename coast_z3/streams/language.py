@@ -8,6 +8,7 @@ The names and shapes match PDDLStream's so that an existing project only changes
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Sequence
 from typing import Any, NamedTuple
 
@@ -171,7 +172,21 @@ def print_solution(solution: Solution) -> None:
         print(f"{i + 1}) {name} {' '.join(map(str, args))}")
 
 
+class SourceText(str):
+    """File text that remembers its file: an error in a domain or stream file read with
+    :func:`read` names that file (``mini_stream.pddl:4:2``), not the generic
+    ``stream.pddl`` a bare string gets."""
+
+    filename: str
+
+    def __new__(cls, text: str, filename: str) -> SourceText:
+        made = super().__new__(cls, text)
+        made.filename = filename
+        return made
+
+
 def read(path: str) -> str:
-    """The text of a file (PDDLStream projects read their domain.pddl with it)."""
+    """The text of a file (PDDLStream projects read their domain.pddl with it); it carries
+    the file's name for error messages (:class:`SourceText`)."""
     with open(path, encoding="utf-8") as handle:
-        return handle.read()
+        return SourceText(handle.read(), os.path.basename(path))

@@ -228,13 +228,15 @@ def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None
     As PDDLStream does: numeric init facts become function values; init facts over
     predicates neither the domain nor a stream mentions, and ``stream_map`` entries for
     undeclared streams, are logged as warnings and ignored."""
-    domain = parse_domain(problem.domain_pddl, "domain.pddl")
+    domain = parse_domain(problem.domain_pddl,
+                          getattr(problem.domain_pddl, "filename", "domain.pddl"))
     texts = problem.stream_pddl
     if texts is None:
         texts = []
     elif isinstance(texts, str):
         texts = [texts]
-    parsed = [parse_stream_pddl(t, f"stream{i}.pddl" if len(texts) > 1 else "stream.pddl")
+    parsed = [parse_stream_pddl(t, getattr(t, "filename", None)
+                                or (f"stream{i}.pddl" if len(texts) > 1 else "stream.pddl"))
               for i, t in enumerate(texts)]
     streams = StreamPDDL(parsed[0].name if parsed else "none",
                          tuple(s for p in parsed for s in p.streams),

@@ -107,7 +107,8 @@ class AnthropicProvider:
             return _read(final)
 
         (text, usage, model, stop), retries = with_retries(call, config, _classify,
-                                                           sleep=self._sleep)
+                                                           sleep=self._sleep,
+                                                           endpoint=str(client.base_url))
         return Reply(text, usage, time.perf_counter() - start, model, retries, stop)
 
 

@@ -158,10 +158,12 @@ class RetryDecision:
 def with_retries(call: Callable[[], T], config: VLMConfig,
                  classify: Callable[[BaseException], RetryDecision], *,
                  sleep: Callable[[float], None] = time.sleep,
-                 rng: random.Random | None = None) -> tuple[T, int]:
+                 rng: random.Random | None = None, endpoint: str | None = None
+                 ) -> tuple[T, int]:
     """``call()`` with up to ``config.max_retries`` retries on errors ``classify`` calls
     transient, waiting the server's retry-after or an exponential backoff with jitter.
-    Returns the result and the number of retries; raises :class:`ProviderError` at the end."""
+    Returns the result and the number of retries; raises :class:`ProviderError` at the end,
+    naming ``endpoint`` (the server's URL: a dead local server is then easy to spot)."""
     rng = rng or random.Random(0)
     retries = 0
     while True:
@@ -174,7 +176,8 @@ def with_retries(call: Callable[[], T], config: VLMConfig,
                 raise
             if not decision.retry or retries >= config.max_retries:
                 what = f"gave up after {retries} retries: " if decision.retry else ""
-                raise ProviderError(f"{what}{type(exc).__name__}: {exc}",
+                where = f" (server {endpoint})" if endpoint else ""
+                raise ProviderError(f"{what}{type(exc).__name__}: {exc}{where}",
                                     status=decision.status, retries=retries) from exc
             wait = decision.after_s
             if wait is None:

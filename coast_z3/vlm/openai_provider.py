@@ -97,7 +97,8 @@ class OpenAIProvider:
                 raise malformed_reply(exc, "OpenAI chat-completions") from exc
 
         (text, finish, model, usage), retries = with_retries(call, config, _classify,
-                                                             sleep=self._sleep)
+                                                             sleep=self._sleep,
+                                                             endpoint=str(client.base_url))
         return Reply(text, Usage(count_of(getattr(usage, "prompt_tokens", 0)),
                                  count_of(getattr(usage, "completion_tokens", 0))),
                      time.perf_counter() - start, model, retries, finish)

@@ -423,11 +423,13 @@ class SatPlanner:
             core = session.last_core(self.max_horizon)
             records = [describe(session.active[cid].constraint) for cid in core]
             diagnostics = {"horizon": self.max_horizon, "conflicting_constraints": records}
+            # the horizon is a bound on the plan length, not a proof: say so in the reason
+            bound = (f"no plan of up to {self.max_horizon} steps (the horizon: a bound on the "
+                     "plan length, not a proof that none exists)")
             if records:
-                reason = (f"no plan within horizon {self.max_horizon} under the constraints "
-                          f"{', '.join(core)} (unsat core)")
+                reason = f"{bound} under the constraints {', '.join(core)} (unsat core)"
             else:
-                reason = f"no plan within horizon {self.max_horizon}, even without constraints"
+                reason = f"{bound}, even without constraints"
         stats.update(horizon=session.encoding.horizon, clauses=session.clauses,
                      encode_time_s=session.encode_s - encode_before, solve_time_s=solve_s,
                      search_time_s=time.perf_counter() - start)
