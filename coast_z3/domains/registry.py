@@ -1,18 +1,34 @@
-"""The bundled TAMP domains, by name: what ``solve``, ``infer``, ``render`` and
-``constraints check`` need to know about a domain, behind one small record.
+"""The TAMP domains, by name: what ``solve``, ``infer``, ``render`` and ``constraints
+check`` need to know about a domain, behind one small record.
 
 A domain contributes its benchmark problems (indices sorted by size), the picture and text
-description of a problem's scene, the grasp specification and its reference constraints file.
-The paper's Shelf, Packing and Cooking register here the same way as the toy.
+description of a problem's scene, the grasp specification, its hand-written reference
+constraints file and, for a simulated domain, a physics replay of a plan. The bundled domains
+(toy, Shelf; Packing and Cooking later) and a user's own register the same way:
+``register_domain(name, factory)``, where ``factory()`` builds the :class:`BundledDomain`
+when the domain is first asked for (so listing domains imports no simulator).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from ..errors import CoastZ3Error
 from ..streams.language import PDDLProblem
+
+
+class ExecutionResult(Protocol):
+    """What a physics replay reports: did the plan do what it says, and why not."""
+
+    ok: bool
+    reason: str
+
+
+#: ``execute(index, plan, gif_path_or_None)``: replay ``plan`` (actions with real values)
+Execute = Callable[[int, Sequence, "str | None"], ExecutionResult]
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,7 +40,10 @@ class BundledDomain:
     render_png: Callable[[int], bytes]
     describe: Callable[[int], str]
     grasp_specification: str
+    #: a constraints file written by a person (never shown to the VLM as an example)
     reference_constraints: str
+    execute: Execute | None = None  # None: no physics to replay a plan in (the toy)
+    problem_sizes: Callable[[int], int] | None = None  # index -> objects that vary (blocks)
 
     def check_index(self, index: int) -> int:
         if not 0 <= index < self.size:
@@ -48,7 +67,37 @@ def _toy() -> BundledDomain:
         picture.GRASP_SPECIFICATION, toy.REFERENCE_CONSTRAINTS)
 
 
-_FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy}
+def _shelf() -> BundledDomain:
+    from . import shelf
+    from .shelf import execute, picture
+
+    def execute_plan(index: int, plan: Sequence, gif: str | None = None):
+        return execute.execute(*shelf.BENCHMARK[index], plan, gif)
+
+    return BundledDomain(
+        "shelf", "the paper's Shelf: a 4x3 grid of tiles in a shelf open on one side, the red "
+        "block to the middle tile (PyBullet, one Panda)",
+        len(shelf.BENCHMARK), shelf.benchmark_problem,
+        lambda i: picture.render_png(*shelf.BENCHMARK[i]),
+        lambda i: picture.describe(*shelf.BENCHMARK[i]),
+        shelf.GRASP_SPECIFICATION, shelf.REFERENCE_CONSTRAINTS, execute_plan,
+        lambda i: shelf.BENCHMARK[i][0])
+
+
+_FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy, "shelf": _shelf}
+
+
+def register_domain(name: str, factory: Callable[[], BundledDomain], *,
+                    replace: bool = False) -> None:
+    """Make ``factory()`` the domain ``name`` for ``solve``, ``render``, ``infer``,
+    ``constraints check`` and ``list-domains``. The factory runs when the domain is first
+    asked for; ``replace=True`` overrides a domain of that name (bundled ones included)."""
+    if not name or any(c.isspace() for c in name):
+        raise CoastZ3Error(f"a domain name is one word, got {name!r}")
+    if name in _FACTORIES and not replace:
+        raise CoastZ3Error(f"a domain named {name!r} is already registered "
+                           "(replace=True overrides it)")
+    _FACTORIES[name] = factory
 
 
 def domain_names() -> tuple[str, ...]:
@@ -56,9 +105,15 @@ def domain_names() -> tuple[str, ...]:
 
 
 def get_domain(name: str) -> BundledDomain:
-    """The bundled domain ``name``; a clear error lists the others."""
+    """The domain ``name``; a clear error lists the registered ones."""
     factory = _FACTORIES.get(name)
     if factory is None:
-        raise CoastZ3Error(f"unknown domain {name!r}; bundled domains: "
+        raise CoastZ3Error(f"unknown domain {name!r}; registered domains: "
                            f"{', '.join(_FACTORIES)}")
-    return factory()
+    domain = factory()
+    if not isinstance(domain, BundledDomain):
+        raise CoastZ3Error(f"the factory of domain {name!r} returned "
+                           f"{type(domain).__name__}, not a BundledDomain")
+    if domain.name != name:
+        domain = dataclasses.replace(domain, name=name)
+    return domain

@@ -10,6 +10,7 @@ the plan says they should be.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,8 +31,13 @@ class ExecutionReport:
 
 class Executor:
     def __init__(self, world: World, *, joint_step: float = 0.01, steps_per_point: int = 2,
-                 force: float = 500.0) -> None:
+                 force: float = 500.0, observer: Callable[[], None] | None = None,
+                 observe_every: int = 0) -> None:
+        """``observer`` is called every ``observe_every`` physics steps (a GIF recorder
+        renders a frame there)."""
         self.world = world
+        self.observer = observer
+        self.observe_every = observe_every
         self.joint_step = joint_step
         self.steps_per_point = steps_per_point
         self.force = force
@@ -41,7 +47,10 @@ class Executor:
     def _step(self, count: int) -> None:
         for _ in range(count):
             pb.stepSimulation(physicsClientId=self.world.client)
-        self.steps += count
+            self.steps += 1
+            if self.observer is not None and self.observe_every and \
+                    self.steps % self.observe_every == 0:
+                self.observer()
 
     def follow(self, trajectory: Trajectory) -> None:
         robot = self.world.robot(trajectory.robot)

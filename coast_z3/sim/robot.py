@@ -124,11 +124,12 @@ class Robot:
                             reference=reference, seeds=reference, options=options)
 
     def ik_free(self, target: Pose | np.ndarray, check, rng: np.random.Generator, *,
-                reference=None, attempts: int = 3) -> np.ndarray | None:
+                reference=None, attempts: int = 3, options: IKOptions = DEFAULT_IK
+                ) -> np.ndarray | None:
         """The first IK solution that ``check`` accepts (collision-free), nearest to
         ``reference`` first, trying ``attempts`` batches of seeds; None if there is none."""
         for _ in range(attempts):
-            for q in self.ik(target, rng, reference=reference):
+            for q in self.ik(target, rng, reference=reference, options=options):
                 if check(q):
                     return q
         return None

@@ -8,6 +8,7 @@ floor, 4 across (y) and 3 deep (x); blocks stand on tiles, the red one at the ba
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,9 +60,18 @@ def build_shelf(world: World) -> float:
 
 
 def shelf_scene(blocks: int = 6, seed: int = 0, boxed: bool = True,
-                world: World | None = None) -> tuple[World, ShelfScene]:
+                world: World | None = None, layout: Sequence[str] | None = None
+                ) -> tuple[World, ShelfScene]:
     """A Panda before the shelf with ``blocks`` blocks on seeded tiles (1 <= blocks <= 12);
-    with ``boxed`` the red block is at the back and every tile in front of it is taken."""
+    with ``boxed`` the red block is at the back and every tile in front of it is taken.
+    ``layout`` gives the tiles instead (red first, then ``b1``, ``b2``, ...): a domain's own
+    problem generator chooses them."""
+    if layout is not None:
+        blocks = len(layout)
+        unknown = sorted(set(layout) - set(tile_centres()))
+        if unknown or len(set(layout)) != len(layout):
+            raise ValueError(f"a layout names distinct tiles of {sorted(tile_centres())}, "
+                             f"got {list(layout)}")
     if not 1 <= blocks <= COLUMNS * ROWS:
         raise ValueError(f"the shelf holds 1 to {COLUMNS * ROWS} blocks")
     rng = np.random.default_rng(seed)
@@ -71,7 +81,9 @@ def shelf_scene(blocks: int = 6, seed: int = 0, boxed: bool = True,
     tiles = tile_centres()
     names = sorted(tiles)
     chosen: list[str] = []
-    if boxed:
+    if layout is not None:
+        chosen = list(layout)
+    elif boxed:
         column = int(rng.integers(COLUMNS))
         chosen = [f"t{ROWS - 1}{column}"] + [f"t{row}{column}" for row in range(ROWS - 1)]
     rest = [t for t in names if t not in chosen]

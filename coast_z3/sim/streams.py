@@ -21,9 +21,12 @@ import pybullet as pb
 from ..errors import SimError
 from .collision import CollisionChecker
 from .geometry import Pose, Vec3, invert, multiply
+from .ik import IKOptions
 from .motion import cartesian_path, rrt_connect
 from .samplers import Grasp, Region, box_grasps, sample_placements
 from .world import World
+
+SEEDED_IK = IKOptions(seeds=0, iterations=300)  # the ik_seed alone, given time to converge
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,6 +82,11 @@ class MotionStreams:
     lift: float = 0.02  # metres above the support before moving sideways
     ik_attempts: int = 3
     margin: float = 0.005
+    #: a configuration to start IK from before random seeds (a domain's home): batched IK
+    #: stops when its first seed converges, usually a random one far from home, and a motion
+    #: from home to there can take the whole RRT budget; from this seed alone, with more
+    #: iterations, the solution stays in home's family (Shelf: within 1.5 rad of it)
+    ik_seed: Sequence[float] | None = None
 
     # ------------------------------------------------------------------ fluents
     def _apply(self, fluents: Iterable[Sequence]) -> None:
@@ -126,9 +134,14 @@ class MotionStreams:
                 self.world.set_pose(body, pose)
                 hand = self._checker(ignore=[body])
                 lifted = Pose(tuple(np.add(pose.position, lift.position)), pose.orientation)
-                for _ in range(self.ik_attempts):
-                    start = robot.ik_free(grasp.pregrasp_pose(lifted), hand, self.rng,
-                                          attempts=1)
+                for attempt in range(self.ik_attempts):
+                    if attempt == 0 and self.ik_seed is not None:
+                        start = robot.ik_free(grasp.pregrasp_pose(lifted), hand, self.rng,
+                                              reference=np.asarray(self.ik_seed), attempts=1,
+                                              options=SEEDED_IK)
+                    else:
+                        start = robot.ik_free(grasp.pregrasp_pose(lifted), hand, self.rng,
+                                              attempts=1)
                     if start is None:
                         continue
                     inward = cartesian_path(robot, start, grasp.tool_pose(lifted), hand,

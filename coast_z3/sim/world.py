@@ -94,6 +94,7 @@ class World:
         self.bodies: dict[str, BodyInfo] = {}
         self.robots: dict[str, Robot] = {}
         self.attachments: dict[str, Attachment] = {}
+        self.markers: dict[str, int] = {}  # visual-only bodies (tile outlines): no collisions
         self._closed = False
 
     # ------------------------------------------------------------------ life cycle
@@ -157,6 +158,30 @@ class World:
         info = BodyInfo(name, body, category, fixed, tuple(parts), colour)
         self.bodies[name] = info
         return info
+
+    def add_marker(self, name: str, size: Vec3, position: Vec3, colour: str) -> int:
+        """A box that is only drawn (a tile on a shelf floor): it has no collision shape and
+        is not one of :attr:`bodies`, so no collision test, sampler or description sees it."""
+        if name in self.markers:
+            raise SimError(f"the world already has a marker named {name!r}")
+        if colour not in COLOURS:
+            raise SimError(f"unknown colour {colour!r}; known: {', '.join(sorted(COLOURS))}")
+        visual = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[s / 2 for s in size],
+                                      rgbaColor=list(COLOURS[colour]),
+                                      physicsClientId=self.client)
+        self.markers[name] = pb.createMultiBody(0.0, -1, visual, position,
+                                                physicsClientId=self.client)
+        return self.markers[name]
+
+    def set_part_visible(self, name: str, part: int, visible: bool) -> None:
+        """Draw part ``part`` of body ``name`` or leave it out of images (a shelf's roof,
+        which hides what stands under it from a camera above); collisions are unchanged."""
+        info = self.body(name)
+        if not 0 <= part < len(info.parts):
+            raise SimError(f"{name!r} has parts 0 to {len(info.parts) - 1}, not {part}")
+        rgba = list(COLOURS[info.colour][:3]) + [1.0 if visible else 0.0]
+        pb.changeVisualShape(info.id, -1, shapeIndex=part, rgbaColor=rgba,
+                             physicsClientId=self.client)
 
     def add_robot(self, name: str, base: Pose | None = None) -> Robot:
         """A Panda with its base at ``base`` (default the origin)."""
@@ -264,13 +289,27 @@ class World:
             self.restore(state)
 
     # ------------------------------------------------------------------ seeing
-    def render(self, camera: Camera = Camera()) -> np.ndarray:
-        """An RGB image (height, width, 3) of uint8, rendered headless by TinyRenderer."""
+    def _matrices(self, camera: Camera) -> tuple[list[float], list[float]]:
         view = pb.computeViewMatrixFromYawPitchRoll(camera.target, camera.distance, camera.yaw,
                                                     camera.pitch, 0.0, 2,
                                                     physicsClientId=self.client)
         projection = pb.computeProjectionMatrixFOV(camera.fov, camera.width / camera.height,
                                                    0.05, 10.0, physicsClientId=self.client)
+        return list(view), list(projection)
+
+    def project(self, camera: Camera, point: Vec3) -> tuple[float, float]:
+        """The pixel (column, row) where ``camera`` draws world point ``point``: for labels
+        drawn over a rendered image."""
+        view, projection = self._matrices(camera)
+        # PyBullet's matrices are column-major OpenGL ones
+        clip = (np.array(projection).reshape(4, 4).T @ np.array(view).reshape(4, 4).T
+                @ np.array([*point, 1.0]))
+        x, y = clip[0] / clip[3], clip[1] / clip[3]
+        return (float((x + 1) / 2 * camera.width), float((1 - y) / 2 * camera.height))
+
+    def render(self, camera: Camera = Camera()) -> np.ndarray:
+        """An RGB image (height, width, 3) of uint8, rendered headless by TinyRenderer."""
+        view, projection = self._matrices(camera)
         _, _, rgba, _, _ = pb.getCameraImage(camera.width, camera.height, view, projection,
                                              renderer=pb.ER_TINY_RENDERER,
                                              physicsClientId=self.client)
