@@ -120,24 +120,109 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return _run_plan(args, args.domain, args.problem)
 
 
+#: Shelf problem 18, 6 blocks: the red block at the back behind the goal tile, which another
+#: block holds, with a third in front of it; coast+fd meets refinement failures there
+DEMO_DOMAIN, DEMO_PROBLEM = "shelf", 18
+DEMO_METHODS = ("viz-coast", "coast+fd")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    """Symbolic Shelf with the corridor constraint (the TAMP demo replaces this later)."""
+    """The main job on Shelf: viz-coast with the hand-written reference constraints next to
+    the coast+fd baseline on one 6-block problem; the scene picture and the executed plan's
+    GIF go into a folder, named on stderr and in the JSON."""
     import tempfile
     from pathlib import Path
 
-    from .domains import classical
+    from .domains.registry import get_domain
+    from .refine.solve import solve
 
+    bundled = get_domain(DEMO_DOMAIN)
+    index = bundled.check_index(DEMO_PROBLEM if args.problem is None else _index(args))
+    if args.out:
+        out = Path(args.out)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise CoastZ3Error(f"cannot make {out}: {error.strerror}") from None
+    else:
+        out = Path(tempfile.mkdtemp(prefix="coast-z3-demo-"))
+    began = time.perf_counter()
+
+    def progress(step: int, text: str) -> None:
+        sys.stderr.write(f"coast-z3 demo [{step}/4 {time.perf_counter() - began:5.1f} s] "
+                         f"{text}\n")
+        sys.stderr.flush()
+
+    sys.stderr.write(f"coast-z3 demo: {bundled.name} problem {index} "
+                     f"({bundled.problem_sizes(index) if bundled.problem_sizes else '?'} "
+                     f"blocks), writing to {out}\n")
+    progress(1, "rendering the scene the VLM would see")
+    scene = out / "scene.png"
+    scene.write_bytes(bundled.render_png(index))
+    rows: dict[str, dict[str, Any]] = {}
+    plans: dict[str, Any] = {}
+    limit = args.time_limit or 60.0  # per method: the demo stays under two minutes
     with tempfile.TemporaryDirectory(prefix="coast-z3-demo-") as tmp:
-        problem_path = Path(tmp) / "shelf-6.pddl"
-        problem_path.write_text(classical.shelf(6, seed=0), encoding="utf-8")
-        if args.constraints is None:
-            args.constraints = str(Path(tmp) / "corridor.py")
-            Path(args.constraints).write_text(classical.SHELF_CORRIDOR, encoding="utf-8")
-        if not args.json:
-            sys.stderr.write("coast-z3 demo: symbolic shelf, 6 blocks, the red one boxed in at "
-                             "the back; corridor constraint: no pick or place through a "
-                             f"blocked approach; planner {args.planner}\n")
-        return _run_plan(args, classical.domain_path("shelf"), str(problem_path))
+        reference = Path(tmp) / f"{bundled.name}-reference_constraints.py"
+        reference.write_text(bundled.reference_constraints, encoding="utf-8")
+        for step, method in enumerate(DEMO_METHODS, start=2):
+            progress(step, f"{method}" + (" with the hand-written reference constraints"
+                                          if method == "viz-coast" else
+                                          " (COAST's loop with Fast Downward, no constraints)"))
+            solution = solve(bundled.problem(index), method=method,
+                             constraints=str(reference) if method == "viz-coast" else None,
+                             max_time=limit, seed=args.seed)
+            s = solution.stats
+            rows[method] = {
+                "status": s.get("status"), "reason": s.get("reason", ""),
+                "refinement_failures": s.get("refinement_failures", 0),
+                "planning_time_s": round(s.get("planning_time_s", 0.0), 3),
+                "sampling_time_s": round(s.get("sampling_time_s", 0.0), 3),
+                "total_time_s": round(s.get("total_time_s", 0.0), 3),
+                "plan_length": len(solution.plan) if solution.plan is not None else None,
+                "constraints_source": (f"reference (hand-written, {bundled.name})"
+                                       if method == "viz-coast" else "none")}
+            plans[method] = solution.plan
+    progress(4, "executing the viz-coast plan with physics and writing the GIF")
+    gif = out / "plan.gif"
+    execution = None
+    if plans["viz-coast"] is not None:
+        run = bundled.execute(index, plans["viz-coast"], str(gif))
+        execution = {"ok": bool(run.ok), "reason": run.reason}
+        rows["viz-coast"]["execution"] = execution
+    ok = execution is not None and execution["ok"]
+    total = time.perf_counter() - began
+    files = {"scene": str(scene), "gif": str(gif) if execution is not None else None}
+    payload = {"status": "solved" if ok else "unsolvable",
+               "reason": "viz-coast solved and its plan executed" if ok else
+               (rows["viz-coast"]["reason"] if execution is None else execution["reason"]),
+               "domain": bundled.name, "problem": index, "out": str(out), "files": files,
+               "methods": rows, "time_s": round(total, 3)}
+    _emit(args, payload, _demo_table(rows) + f"\nfiles: {scene}"
+          + (f", {gif}" if execution is not None else "") + f"\n({total:.1f} s in all)")
+    return EXIT_OK if ok else EXIT_NOT_SOLVED
+
+
+def _demo_table(rows: dict[str, dict[str, Any]]) -> str:
+    """The methods side by side, one row per statistic."""
+    def cell(row: dict[str, Any], key: str) -> str:
+        value = row.get(key)
+        if key == "execution":
+            return "-" if value is None else ("ok" if value["ok"] else "FAILED")
+        if isinstance(value, float):
+            return f"{value:.2f} s"
+        return "-" if value is None else str(value)
+
+    keys = (("status", "status"), ("refinement_failures", "refinement failures"),
+            ("planning_time_s", "planning time"), ("sampling_time_s", "sampling time"),
+            ("total_time_s", "total time"), ("plan_length", "plan length"),
+            ("constraints_source", "constraints"), ("execution", "execution"))
+    names = list(rows)
+    width = max(len(label) for _, label in keys) + 2
+    lines = ["".ljust(width) + "".join(n.ljust(34) for n in names)]
+    for key, label in keys:
+        lines.append(label.ljust(width) + "".join(cell(rows[n], key).ljust(34) for n in names))
+    return "\n".join(line.rstrip() for line in lines)
 
 
 # --------------------------------------------------------------------------- validate
@@ -176,6 +261,12 @@ def _readable(value: Any) -> Any:
         return value
     if isinstance(value, (tuple, list)):
         return [_readable(v) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        # a sampled value (grasp, configuration, trajectory): its fields, so JSON readers
+        # get numbers, not a repr
+        return {"type": type(value).__name__,
+                **{f.name: _readable(getattr(value, f.name))
+                   for f in dataclasses.fields(value)}}
     tolist = getattr(value, "tolist", None)
     return tolist() if callable(tolist) else str(value)
 
@@ -206,12 +297,47 @@ def _provider(args: argparse.Namespace):
                          timeout_s=args.timeout)
 
 
+REFERENCE = "reference"  # --constraints reference: the domain's hand-written file
+
+
+def _constraints_source(args: argparse.Namespace, bundled, tmp: str) -> str:
+    """Resolve ``--constraints``: ``reference`` becomes the domain's hand-written file
+    (written to ``tmp``, the loader reads files); returns what ``stats.constraints_source``
+    says was used."""
+    from pathlib import Path
+
+    if args.constraints is None:
+        return "none"
+    if args.constraints == REFERENCE:
+        path = Path(tmp) / f"{bundled.name}-reference_constraints.py"
+        path.write_text(bundled.reference_constraints, encoding="utf-8")
+        args.constraints = str(path)
+        return f"reference (hand-written, {bundled.name})"
+    return f"file {args.constraints}"
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     """One TAMP problem of a bundled domain with the refinement loop."""
+    import tempfile
+
     from .domains.registry import get_domain
 
     bundled = get_domain(args.domain)
     index = bundled.check_index(_index(args))
+    if args.gif:
+        args.execute = True
+    if args.execute and bundled.execute is None:
+        raise CoastZ3Error(f"the {bundled.name} domain has no physics to execute a plan in "
+                           "(--execute and --gif are for the simulated domains)")
+    if args.constraints is not None and args.method.startswith("coast"):
+        raise CoastZ3Error(f"--method {args.method} learns its own blocks and takes no "
+                           "--constraints (use viz-coast or incremental)")
+    with tempfile.TemporaryDirectory(prefix="coast-z3-solve-") as tmp:
+        source = _constraints_source(args, bundled, tmp)
+        return _solve(args, bundled, index, source)
+
+
+def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
     provider, config = _provider(args)
     if args.method in ("no-feedback", "vlm-only") and provider is None:
         raise CoastZ3Error(f"--method {args.method} needs a VLM: --provider anthropic|openai|"
@@ -256,7 +382,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
              "planner_calls": s.get("planner_calls", 0),
              "constraints_learned": s.get("constraints_learned", 0),
              "method": args.method, "planner": s.get("planner", args.planner),
-             "domain": args.domain, "problem": index}
+             "domain": args.domain, "problem": index, "constraints_source": source}
     for key in ("revisions", "relaxations", "repairs", "vlm", "coast_encoding"):
         if key in s:
             stats[key] = s[key]
@@ -267,12 +393,31 @@ def cmd_solve(args: argparse.Namespace) -> int:
               f"no plan ({status}): {s.get('reason', '')}")
         return EXIT_NOT_SOLVED
     steps = [[a.name, *(_readable(v) for v in a.args)] for a in solution.plan]
-    lines = [f"{a.name} " + " ".join(map(str, a.args)) for a in solution.plan]
+    lines = [_step_text(a) for a in solution.plan]
     lines.append(f"; {len(steps)} step(s), {stats['refinement_failures']} refinement "
-                 f"failure(s), {total:.2f} s ({args.method}, {stats['planner']})")
+                 f"failure(s), {total:.2f} s ({args.method}, {stats['planner']}); "
+                 f"constraints: {source}")
+    code = EXIT_OK
+    if args.execute:
+        if not args.json:
+            sys.stderr.write("coast-z3: executing the plan with physics...\n")
+        run = bundled.execute(index, solution.plan, args.gif)
+        stats["execution"] = {"ok": bool(run.ok), "reason": run.reason}
+        lines.append(f"; execution: {'ok' if run.ok else 'FAILED'}: {run.reason}"
+                     + (f" (GIF: {args.gif})" if args.gif else ""))
+        if args.gif:
+            stats["gif"] = args.gif
+        code = EXIT_OK if run.ok else EXIT_NOT_SOLVED
     _emit(args, _result_payload("solved", s.get("reason", ""), steps, solution.cost, total,
                                 stats), "\n".join(lines))
-    return EXIT_OK
+    return code
+
+
+def _step_text(action) -> str:
+    """One plan step for people: the action and its named objects; sampled values
+    (poses, configurations, trajectories) are summarised by type, not printed in full."""
+    words = [a if isinstance(a, (str, int, float)) else type(a).__name__ for a in action.args]
+    return " ".join([action.name, *map(str, words)])
 
 
 def cmd_infer(args: argparse.Namespace) -> int:
@@ -346,6 +491,24 @@ def cmd_list_backends(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- domains
+
+
+def cmd_list_domains(args: argparse.Namespace) -> int:
+    from .domains.registry import domain_names, get_domain
+
+    rows = []
+    for name in domain_names():
+        bundled = get_domain(name)
+        sizes = (sorted({bundled.problem_sizes(i) for i in range(bundled.size)})
+                 if bundled.problem_sizes else [])
+        rows.append({"name": name, "problems": bundled.size, "sizes": sizes,
+                     "execute": bundled.execute is not None, "summary": bundled.summary})
+    _emit(args, {"status": "ok", "domains": rows}, "\n".join(
+        f"{r['name']:<8} {r['problems']:>3} problems"
+        + (f" ({r['sizes'][0]}-{r['sizes'][-1]} objects)" if r["sizes"] else "")
+        + (", physics replay" if r["execute"] else "") + f"\n         {r['summary']}"
+        for r in rows))
+    return EXIT_OK
 
 
 def _bundled(name: str, index: int | None):
@@ -446,7 +609,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--encoding", choices=("seq", "exists"), default=None,
                        help="SAT encoding for the z3 and pysat planners (default exists)")
         p.add_argument("--constraints", default=None, metavar="FILE",
-                       help="a constraints file (Python, def constraints(c): ...)")
+                       help="a constraints file (Python, def constraints(c): ...); for "
+                            "solve also 'reference', the domain's hand-written file")
 
     p = sub.add_parser("plan", help="classical planning on PDDL files")
     p.add_argument("domain", help="domain PDDL file")
@@ -484,6 +648,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="viz-coast: refinement failures cached before the VLM revises")
     p.add_argument("--coast-encoding", default=None, choices=("timesteps", "flags"),
                    help="coast: COAST's timestep objects (default) or our prefix flags")
+    p.add_argument("--execute", action="store_true",
+                   help="replay the plan's trajectories with physics (simulated domains); "
+                        "stats.execution says whether it did what it planned")
+    p.add_argument("--gif", default=None, metavar="OUT.gif",
+                   help="write the executed plan as an animated GIF (implies --execute)")
     planning(p)
     vlm(p)
     common(p)
@@ -515,8 +684,15 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("demo", help="the main job on an embedded default (no API key needed)")
-    planning(p)
+    p = sub.add_parser("demo", help="the main job: Shelf, viz-coast with the reference "
+                                    "constraints next to coast+fd (no API key needed)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="the folder for scene.png and plan.gif (default: a new temporary one)")
+    p.add_argument("--problem", default=None,
+                   help=f"a Shelf benchmark index (default {DEMO_PROBLEM}, 6 blocks)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="seconds per method (default 60)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     common(p)
     p.set_defaults(func=cmd_demo)
 
@@ -540,6 +716,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="F.png")
     common(p)
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("list-domains", help="the registered TAMP domains and their sizes")
+    common(p)
+    p.set_defaults(func=cmd_list_domains)
 
     p = sub.add_parser("list-backends", help="the task-planner backends and their features")
     common(p)

@@ -117,13 +117,6 @@ def test_list_backends_json(capsys):
     assert "bfs" in names
 
 
-def test_demo(capsys):
-    assert main(["demo", "--json"]) == 0
-    payload = _json(capsys)
-    assert payload["status"] == "solved" and payload["stats"]["constraints"] == 2
-    assert payload["stats"]["validated"]
-
-
 @pytest.fixture()
 def shelf(tmp_path):
     problem = tmp_path / "shelf.pddl"
@@ -167,8 +160,12 @@ def test_no_command_is_usage_error(capsys):
     assert main([]) == 2
 
 
-def test_console_script_and_module_entry_point_load_little():
-    code = ("import sys; from coast_z3.cli import main; rc = main(['demo', '--json']); "
+def test_console_script_and_module_entry_point_load_little(tmp_path):
+    shelf_pddl = classical.domain_path("shelf")
+    problem = tmp_path / "shelf-6.pddl"
+    problem.write_text(classical.shelf(6, 0))
+    code = ("import sys; from coast_z3.cli import main; "
+            f"rc = main(['plan', {shelf_pddl!r}, {str(problem)!r}, '--json']); "
             "heavy = sorted(m for m in ('numpy', 'pybullet', 'anthropic', 'openai', 'PIL') "
             "if m in sys.modules); print(heavy, file=sys.stderr); sys.exit(rc)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

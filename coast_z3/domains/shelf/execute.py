@@ -17,7 +17,7 @@ import numpy as np
 
 from ...sim.execute import ExecutionReport, Executor
 from . import GOAL_BLOCK, GOAL_TILE, build_world
-from .picture import SMALL_CAMERA, scene_image
+from .picture import SMALL_CAMERA
 
 FRAME_EVERY = 150  # physics steps between GIF frames (240 steps are one simulated second)
 
@@ -31,11 +31,13 @@ class Execution:
 
 def execute(blocks: int, seed: int, plan: Sequence, gif: str | None = None) -> Execution:
     """Run ``plan`` (actions with real values, as ``solve`` returns them) in physics."""
+    from PIL import Image
+
     world, scene = build_world(blocks, seed)
     frames: list = []
     try:
-        def record() -> None:
-            frames.append(scene_image(world, scene.tiles, scene.floor_z, SMALL_CAMERA))
+        def record() -> None:  # no tile labels: at this size they would cover the blocks
+            frames.append(Image.fromarray(world.render(SMALL_CAMERA)))
 
         executor = Executor(world, observer=record if gif else None,
                             observe_every=FRAME_EVERY if gif else 0)

@@ -1,6 +1,8 @@
 ; Shelf streams, on coast_z3.sim (PyBullet). The fluent ones read the blocks' poses in the
 ; state where the action runs, so a block standing in the way makes them fail: that is the
-; only way the planner learns about the shelf's geometry.
+; only way the planner learns about the shelf's geometry. Inputs are ordered so that the last
+; sampled one is what the refinement resamples when a stream fails: the placement for IK (one
+; pose near a wall may leave no solution while the next does), IK's output for a motion.
 (define (stream coast-shelf)
   (:stream sample-grasp
     :inputs (?b)
@@ -13,7 +15,7 @@
     :outputs (?p)
     :certified (and (Pose ?b ?p) (Supported ?b ?p ?r)))
   (:stream inverse-kinematics
-    :inputs (?b ?p ?g)
+    :inputs (?b ?g ?p)
     :domain (and (Pose ?b ?p) (Grasp ?b ?g))
     :fluents (AtPose)
     :outputs (?q ?t)

@@ -29,6 +29,9 @@ APPROACH = (1.0, 0.0, 0.0)
 #: hand is 21.4 cm wide across its fingers and a tile 24 cm, so off-centre in y it touches a
 #: side wall or the next block (measured: 1.5 cm towards the wall and IK found nothing)
 PLACE_SLACK = (0.01, 0.001)
+#: IK tries per draw and wrist turn: the one from home, then one batch of random seeds (a
+#: third batch rarely found what two had not, and a blocked approach paid for all of them)
+IK_ATTEMPTS = 2
 HALF_TURN = Pose((0.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0))  # about the tool's z (approach) axis
 BLOCK_HALF = 0.025  # sim.scenes.BLOCK: a region bounds the footprint, not the centre
 
@@ -45,7 +48,8 @@ class ShelfStreams:
     def __post_init__(self) -> None:
         home = tuple(float(v) for v in self.world.robot("panda").configuration())
         self.motion = MotionStreams(self.world, self.rng, allowed_approaches=[APPROACH],
-                                    yaws=(0.0,), motion_time=self.motion_time, ik_seed=home)
+                                    yaws=(0.0,), motion_time=self.motion_time, ik_seed=home,
+                                    ik_attempts=IK_ATTEMPTS)
         self.home = Conf(self.motion.robot, home)
         self.blocks = tuple(self.scene.blocks)
 
@@ -81,7 +85,7 @@ class ShelfStreams:
             yield None if pose is None else (pose,)
 
     # ------------------------------------------------------------------ kinematics, motions
-    def inverse_kinematics(self, block: str, pose: Pose, grasp: Grasp, fluents=()
+    def inverse_kinematics(self, block: str, grasp: Grasp, pose: Pose, fluents=()
                            ) -> Iterator[tuple[Conf, Trajectory] | None]:
         """The pre-grasp configuration and the straight-in approach for ``grasp``, or for
         its half turn (the same hold on a block, see :meth:`sample_grasp`) when that has
