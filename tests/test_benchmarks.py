@@ -54,3 +54,23 @@ def test_motion_benchmark_summary_and_resume(tmp_path):
     assert summary["rrt_success_rate"] == 1.0 and summary["rrt_over_ompl_median"] == 0.5
     assert summary["path_recheck_pass_rate"] == 1.0
     assert "ours / OMPL median planning time: 0.50x" in bench.table(summary)
+
+
+def test_shelf_benchmark_table_ratio_and_resume(tmp_path):
+    bench = _module("shelf")
+
+    def row(problem, method, solved, failures, planning):
+        return {"problem": problem, "blocks": 3, "seed": problem, "method": method,
+                "solved": solved, "status": "solved" if solved else "timeout",
+                "refinement_failures": failures, "planning_time_s": planning,
+                "sampling_time_s": 1.0, "total_time_s": planning + 1.0}
+
+    rows = [row(0, "viz-coast", True, 0, 1.0), row(0, "coast+fd", True, 2, 4.0),
+            row(1, "viz-coast", True, 0, 2.0), row(1, "coast+fd", False, 5, 10.0)]
+    rows[0]["execution"] = {"ok": True, "reason": "every block where planned"}
+    text = bench.table(rows)
+    assert "| 3 | 2/2, 0, 1.50 / 1.00 / 2.50" in text and "exec 1/1" in text
+    assert ">=4.7x" in text  # median 7.0 over 1.5, a lower bound: one coast+fd timed out
+    out = tmp_path / "rows.jsonl"
+    out.write_text(json.dumps(rows[0]) + "\n" + '{"problem": 1, "cut', encoding="utf-8")
+    assert bench._load(out) == [rows[0]]
