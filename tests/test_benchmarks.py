@@ -63,3 +63,23 @@ def test_hostile_sweep_finds_no_internal_error():
     assert all(c["tried"] > 0 and c["safe_failures"] > 0 for c in results.values())
     assert sum(c["accepted"] for c in results.values()) > 0  # valid inputs still pass
     assert "internal errors" in bench.table(results)
+
+
+def test_shelf_benchmark_table_ratio_and_resume(tmp_path):
+    bench = _module("shelf")
+
+    def row(problem, method, solved, failures, planning):
+        return {"problem": problem, "blocks": 3, "seed": problem, "method": method,
+                "solved": solved, "status": "solved" if solved else "timeout",
+                "refinement_failures": failures, "planning_time_s": planning,
+                "sampling_time_s": 1.0, "total_time_s": planning + 1.0}
+
+    rows = [row(0, "viz-coast", True, 0, 1.0), row(0, "coast+fd", True, 2, 4.0),
+            row(1, "viz-coast", True, 0, 2.0), row(1, "coast+fd", False, 5, 10.0)]
+    rows[0]["execution"] = {"ok": True, "reason": "every block where planned"}
+    text = bench.table(rows)
+    assert "| 3 | 2/2, 0, 1.50 / 1.00 / 2.50" in text and "exec 1/1" in text
+    assert ">=4.7x" in text  # median 7.0 over 1.5, a lower bound: one coast+fd timed out
+    out = tmp_path / "rows.jsonl"
+    out.write_text(json.dumps(rows[0]) + "\n" + '{"problem": 1, "cut', encoding="utf-8")
+    assert bench._load(out) == [rows[0]]
