@@ -276,3 +276,14 @@ def test_python_dash_m_entry_point(tmp_path):
                           capture_output=True, text=True, env=env, timeout=120, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "Solved: True" in done.stdout
+
+
+def test_an_undeclared_cost_function_is_declared_from_its_use(caplog):
+    from coast_z3.pddl.parser import parse_domain
+
+    text = ("(define (domain d) (:predicates (p ?x)) (:action a :parameters (?x) "
+            ":precondition (p ?x) :effect (increase (total-cost) (Cost ?x))))")
+    with caplog.at_level(logging.WARNING):
+        domain = parse_domain(text, "d.pddl")
+    assert {f.name: len(f.parameters) for f in domain.functions} == {"total-cost": 0, "cost": 1}
+    assert "d.pddl:1:" in caplog.text and "'cost' is not declared" in caplog.text

@@ -13,6 +13,7 @@ style) parse too; everything is then of type ``object``.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -636,6 +637,14 @@ class _DomainParser(_Parser):
         if function is None and name == TOTAL_COST and len(flist) == 1:
             # PDDLStream declares (total-cost) for every domain that uses action costs
             function = self.functions[name] = Function(name, ())
+        elif function is None and name not in self.predicates:
+            # a cost function used but not declared: Fast Downward (so PDDLStream) takes it
+            # with the arity it is used with; so do we, saying so
+            logging.getLogger(__name__).warning(
+                "%s:%s:%s: function %r is not declared in :functions; declared from its use",
+                self.filename, flist.line, flist.column, name)
+            function = self.functions[name] = Function(name, tuple(
+                TypedName(f"?a{i}") for i in range(len(flist) - 1)))
         if function is None:
             raise self.error(UndeclaredPredicate, flist, f"undeclared function {name!r}; "
                              f"declared: {_listing(self.functions)}")
