@@ -287,3 +287,17 @@ def test_an_undeclared_cost_function_is_declared_from_its_use(caplog):
         domain = parse_domain(text, "d.pddl")
     assert {f.name: len(f.parameters) for f in domain.functions} == {"total-cost": 0, "cost": 1}
     assert "d.pddl:1:" in caplog.text and "'cost' is not declared" in caplog.text
+
+
+def test_a_step_given_as_one_wild_output():
+    # PDDLStream's list functions may return one WildOutput for a whole step: its values are
+    # that step's output tuples (discrete_tamp/push); before, its two fields were taken as
+    # two outputs
+    from coast_z3.streams.generator import WildOutput, from_list_fn
+
+    step = from_list_fn(lambda a: WildOutput(values=[(a + 3,)], facts=[("Seen", a)]))
+    problem = _line()._replace(stream_map={"sample-pos": step,
+                                           "test-good": from_test(lambda p: p >= 3)})
+    solution = coast_z3.solve(problem, max_time=60)
+    assert solution.plan is not None and solution.plan[-1].args[1] == 3
+    assert ("Seen", 0) in solution.stats["wild_facts"]

@@ -148,6 +148,10 @@ class _Samplers:
                 self.calls += 1
                 drawn = time.perf_counter()
                 batch, done = get_next(generator)
+                if isinstance(batch, WildOutput):  # a whole step as one WildOutput: its
+                    # values are the step's output tuples (PDDLStream's list-fn shape)
+                    self.wild_facts.extend((stream, tuple(f)) for f in batch.facts)
+                    batch = list(batch.values)
                 self.record(stream, bool(batch), time.perf_counter() - drawn)
                 if batch is None:
                     batch = []
