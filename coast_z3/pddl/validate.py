@@ -198,6 +198,23 @@ class _Evaluator:
         for found in extend(0, dict(binding)):
             yield from (self.bindings(rest, found) if rest else iter([found]))
 
+    def _axiom_bindings(self, axiom) -> Iterator[dict[str, str]]:
+        """Candidate head bindings of an axiom. ``(:derived (Unsafe ?o ?p) (exists (?o2 ?p2)
+        (and (Pose ?o ?p) (AtPose ?o2 ?p2) ...)))``: the existential's atoms bind the head's
+        variables too (joined with its own, then projected), instead of every object tuple."""
+        cond = axiom.condition
+        names = {p.name for p in axiom.parameters}
+        if not isinstance(cond, Exists) or {v.name for v in cond.variables} & names:
+            yield from self.supported_bindings(axiom.parameters, cond, {})
+            return
+        seen: set[tuple[str, ...]] = set()
+        for found in self.supported_bindings(tuple(axiom.parameters) + tuple(cond.variables),
+                                             cond.body, {}):
+            key = tuple(found[p.name] for p in axiom.parameters)
+            if key not in seen:
+                seen.add(key)
+                yield {p.name: found[p.name] for p in axiom.parameters}
+
     def derived(self) -> set[Atom]:
         if self._derived is None:
             derived: set[Atom] = set()
@@ -207,8 +224,7 @@ class _Evaluator:
                 while changed:
                     changed = False
                     for axiom in self.axioms_by_stratum[stratum]:
-                        for binding in self.supported_bindings(axiom.parameters,
-                                                               axiom.condition, {}):
+                        for binding in self._axiom_bindings(axiom):
                             head = Atom(axiom.name, tuple(binding[p.name]
                                                           for p in axiom.parameters))
                             if head not in derived and self.truth(axiom.condition, binding):
