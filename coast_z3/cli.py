@@ -11,6 +11,7 @@ Python's start-up.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import logging
@@ -169,9 +170,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
             progress(step, f"{method}" + (" with the hand-written reference constraints"
                                           if method == "viz-coast" else
                                           " (COAST's loop with Fast Downward, no constraints)"))
-            solution = solve(bundled.problem(index), method=method,
-                             constraints=str(reference) if method == "viz-coast" else None,
-                             max_time=limit, seed=args.seed)
+            with _ticking(f"{method} still working", began):
+                solution = solve(bundled.problem(index), method=method,
+                                 constraints=str(reference) if method == "viz-coast" else None,
+                                 max_time=limit, seed=args.seed)
             s = solution.stats
             rows[method] = {
                 "status": s.get("status"), "reason": s.get("reason", ""),
@@ -201,6 +203,29 @@ def cmd_demo(args: argparse.Namespace) -> int:
     _emit(args, payload, _demo_table(rows) + f"\nfiles: {scene}"
           + (f", {gif}" if execution is not None else "") + f"\n({total:.1f} s in all)")
     return EXIT_OK if ok else EXIT_NOT_SOLVED
+
+
+@contextlib.contextmanager
+def _ticking(text: str, began: float, every: float = 10.0):
+    """A progress line on stderr every ``every`` seconds while the block runs (a baseline
+    may take its whole time limit, and a silent minute looks like a hang)."""
+    import threading
+
+    done = threading.Event()
+
+    def tick() -> None:
+        while not done.wait(every):
+            sys.stderr.write(f"coast-z3 demo [{time.perf_counter() - began:5.1f} s] "
+                             f"  ... {text}\n")
+            sys.stderr.flush()
+
+    thread = threading.Thread(target=tick, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
 
 
 def _demo_table(rows: dict[str, dict[str, Any]]) -> str:
