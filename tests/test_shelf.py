@@ -141,11 +141,13 @@ def test_end_to_end_plan_refine_execute(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_without_constraints_the_blocked_plan_fails_to_refine():
-    """Problem 0 has a block in front of the red one: incremental (no file) meets the
-    failure, learns a block and still solves."""
-    solution = solve(shelf.benchmark_problem(0), method="incremental", max_time=120)
-    assert solution.plan is not None
+    """Problem 0 has a block in front of the red one: incremental (no file) plans through
+    it and meets a refinement failure at inverse kinematics (whether it then solves within
+    the time is the benchmark's business: 100 s here once, a timeout at 45 s another time)."""
+    solution = solve(shelf.benchmark_problem(0), method="incremental", max_time=20)
     assert solution.stats["refinement_failures"] >= 1
+    assert solution.stats["streams"]["inverse-kinematics"]["successes"] < \
+        solution.stats["streams"]["inverse-kinematics"]["attempts"]
 
 
 def test_solve_flags_are_checked(capsys):
