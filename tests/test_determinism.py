@@ -110,3 +110,26 @@ def test_a_phase_clock_rejects_an_unknown_phase():
     clock = PhaseClock()
     with pytest.raises(ValueError, match="unknown phase 'search'"):
         clock.add("search", 1.0)
+
+
+SHELF_CHILD = r"""
+import hashlib, json
+from coast_z3 import solve
+from coast_z3.domains.registry import get_domain
+s = solve(get_domain("shelf").problem(3), method="incremental", seed=0, max_time=120)
+print(json.dumps({"status": s.stats["status"], "failures": s.stats["refinement_failures"],
+                  "plan": hashlib.sha256(repr([(a.name, repr(a.args)) for a in s.plan or []])
+                                         .encode()).hexdigest()}))
+"""
+
+
+def test_a_shelf_plan_is_the_same_under_every_hash_seed():
+    # IK seeds, RRT-Connect and its shortcuts are counted, not timed: the trajectories too
+    runs = []
+    for hash_seed in ("0", "1"):
+        env = dict(os.environ, PYTHONHASHSEED=hash_seed)
+        done = subprocess.run([sys.executable, "-c", SHELF_CHILD], env=env, text=True,
+                              capture_output=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    assert runs[0]["status"] == "solved" and runs[0] == runs[1]

@@ -415,3 +415,27 @@ def test_kitchen_fixtures_two_arms_and_supports():
         assert q is not None and not check(q)
         with pytest.raises(SimError, match="not a container"):
             inside_of(world, "pot")
+
+
+def test_a_seed_gives_the_same_motion_on_a_slow_machine(monkeypatch):
+    # the budget is a count: before, a 50 ms shortcut deadline and a 1 s planning limit
+    # cut the work short on a loaded machine, and Shelf plans differed between runs
+    import types
+
+    from coast_z3.sim import motion
+
+    def maze(q):  # two walls: the tree must go round both
+        return not ((0.3 <= q[0] <= 0.4 and -1.0 <= q[1] <= 1.5)
+                    or (0.7 <= q[0] <= 0.8 and -0.5 <= q[1] <= 2.0))
+
+    def plan():
+        return rrt_connect(maze, [0.0, 0.0], [1.0, 0.0], [-1.0, -1.0], [2.0, 2.0],
+                           np.random.default_rng(3))
+
+    quick = plan()
+    ticks = iter(range(10**9))  # a machine where each look at the clock costs 10 ms
+    monkeypatch.setattr(motion, "time", types.SimpleNamespace(
+        perf_counter=lambda: next(ticks) * 0.01))
+    slow = plan()
+    assert quick.ok and slow.ok, slow.reason
+    assert np.array_equal(quick.path, slow.path)

@@ -9,6 +9,7 @@ colliding path: an unreachable goal gives no path, not a bad one.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -93,15 +94,22 @@ class _Tree:
 
 
 def rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generator, *,
-                time_limit: float = 1.0, step: float = 0.3, resolution: float = 0.05,
-                recheck_resolution: float = 0.01, shortcut_time: float = 0.05,
-                max_iterations: int = 20000) -> MotionResult:
+                time_limit: float | None = None, step: float = 0.3, resolution: float = 0.05,
+                recheck_resolution: float = 0.01, shortcut_time: float | None = None,
+                max_iterations: int = 20000, shortcut_attempts: int = 60) -> MotionResult:
     """A collision-free path from ``start`` to ``goal`` (joint space, within the limits).
 
     Edges are checked at ``resolution``; the returned path has passed a re-check at
     ``recheck_resolution``. When a path fails the re-check (a thin obstacle slipped between
     two checked points), planning starts again at half the resolution in the time left, down
-    to the re-check resolution itself, so the answer is a valid path or none."""
+    to the re-check resolution itself, so the answer is a valid path or none.
+
+    The budget is a count (``max_iterations`` tree extensions, ``shortcut_attempts``): the
+    same ``rng`` gives the same path on any machine, however loaded. ``time_limit`` and
+    ``shortcut_time`` add wall-clock caps, for callers that need a bound in seconds more than
+    a reproducible answer."""
+    if time_limit is None:
+        time_limit = math.inf
     begin = time.perf_counter()
     attempts = []
     current = resolution
@@ -110,7 +118,8 @@ def rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generato
         result = _rrt_connect(check, start, goal, lower, upper, rng, time_limit=remaining,
                               step=step, resolution=current,
                               recheck_resolution=recheck_resolution,
-                              shortcut_time=shortcut_time, max_iterations=max_iterations)
+                              shortcut_time=shortcut_time, max_iterations=max_iterations,
+                              shortcut_attempts=shortcut_attempts)
         attempts.append(current)
         if result.ok or result.reason != RECHECK_FAILED or current <= recheck_resolution:
             stats = dict(result.stats, resolutions=attempts)
@@ -124,8 +133,8 @@ RECHECK_FAILED = "the path failed the fine re-check"
 
 def _rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generator, *,
                  time_limit: float, step: float, resolution: float,
-                 recheck_resolution: float, shortcut_time: float,
-                 max_iterations: int) -> MotionResult:
+                 recheck_resolution: float, shortcut_time: float | None,
+                 max_iterations: int, shortcut_attempts: int) -> MotionResult:
     begin = time.perf_counter()
     deadline = begin + time_limit
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
@@ -138,7 +147,7 @@ def _rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generat
     if _segment_free(check, start, goal, resolution):
         path = np.array([start, goal])
         return _finish(check, path, rng, begin, deadline, shortcut_time, resolution,
-                       recheck_resolution, {"iterations": 0, "nodes": 2})
+                       recheck_resolution, {"iterations": 0, "nodes": 2}, shortcut_attempts)
     trees = (_Tree(start), _Tree(goal))
     iterations = 0
     while time.perf_counter() < deadline and iterations < max_iterations:
@@ -161,7 +170,8 @@ def _rrt_connect(check: Check, start, goal, lower, upper, rng: np.random.Generat
                 path = np.array(first + second[::-1][1:])
                 return _finish(check, path, rng, begin, deadline, shortcut_time, resolution,
                                recheck_resolution, {"iterations": iterations,
-                                                    "nodes": trees[0].size + trees[1].size})
+                                                    "nodes": trees[0].size + trees[1].size},
+                               shortcut_attempts)
     why = "time limit" if time.perf_counter() >= deadline else "iteration limit"
     return MotionResult(None, f"no path found within the {why} ({iterations} iterations)",
                         time.perf_counter() - begin, {"iterations": iterations})
@@ -181,10 +191,12 @@ def _extend(tree: _Tree, target: np.ndarray, check: Check, step: float,
     return tree.add(q_new, near)
 
 
-def shortcut(check: Check, path: np.ndarray, rng: np.random.Generator, *, deadline: float,
-             resolution: float = 0.05, attempts: int = 60) -> np.ndarray:
+def shortcut(check: Check, path: np.ndarray, rng: np.random.Generator, *,
+             deadline: float = math.inf, resolution: float = 0.05,
+             attempts: int = 60) -> np.ndarray:
     """Random shortcutting: replace the stretch between two random points of the path with a
-    straight segment when that is collision-free; stops at ``deadline``."""
+    straight segment when that is collision-free; ``attempts`` tries, or fewer when
+    ``deadline`` (a ``perf_counter`` time) comes first."""
     path = [np.asarray(q) for q in path]
     for _ in range(attempts):
         if len(path) < 3 or time.perf_counter() > deadline:
@@ -198,11 +210,12 @@ def shortcut(check: Check, path: np.ndarray, rng: np.random.Generator, *, deadli
 
 
 def _finish(check: Check, path: np.ndarray, rng: np.random.Generator, begin: float,
-            deadline: float, shortcut_time: float, resolution: float,
-            recheck_resolution: float, stats: dict) -> MotionResult:
+            deadline: float, shortcut_time: float | None, resolution: float,
+            recheck_resolution: float, stats: dict, attempts: int) -> MotionResult:
     raw = len(path)
-    path = shortcut(check, path, rng, deadline=min(deadline, time.perf_counter()
-                                                   + shortcut_time), resolution=resolution)
+    cap = math.inf if shortcut_time is None else time.perf_counter() + shortcut_time
+    path = shortcut(check, path, rng, deadline=min(deadline, cap), resolution=resolution,
+                    attempts=attempts)
     if not path_is_free(check, path, recheck_resolution):
         return MotionResult(None, RECHECK_FAILED, time.perf_counter() - begin, stats)
     stats = dict(stats, waypoints_before_shortcut=raw, waypoints=len(path))

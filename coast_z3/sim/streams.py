@@ -78,7 +78,11 @@ class MotionStreams:
     allowed_approaches: Sequence[Vec3] | None = None
     pose_predicate: str = "atpose"
     yaws: Sequence[float] = (0.0, np.pi / 2)
-    motion_time: float = 1.0
+    #: RRT-Connect's budget in tree extensions (about a second here): a count, so that a
+    #: seed gives the same trajectories however loaded the machine; ``motion_time`` adds an
+    #: optional wall-clock cap (seconds, None: none)
+    motion_iterations: int = 400
+    motion_time: float | None = None
     lift: float = 0.02  # metres above the support before moving sideways
     ik_attempts: int = 3
     margin: float = 0.005
@@ -175,7 +179,8 @@ class MotionStreams:
                 for attachment in self.world.held_by(self.robot):
                     self.world.detach(attachment.body)
                 result = rrt_connect(self._checker(), q1.array(), q2.array(), robot.lower,
-                                     robot.upper, self.rng, time_limit=self.motion_time)
+                                     robot.upper, self.rng, time_limit=self.motion_time,
+                                     max_iterations=self.motion_iterations)
             yield (_trajectory(self.robot, result.path),) if result.ok else None
 
     def plan_holding_motion(self, q1: Conf, q2: Conf, body: str, grasp: Grasp,
@@ -188,7 +193,8 @@ class MotionStreams:
                 self.world.set_pose(body, _body_at(robot.tool_pose(), grasp))
                 self.world.attach(body, self.robot)
                 result = rrt_connect(self._checker(), q1.array(), q2.array(), robot.lower,
-                                     robot.upper, self.rng, time_limit=self.motion_time)
+                                     robot.upper, self.rng, time_limit=self.motion_time,
+                                     max_iterations=self.motion_iterations)
             yield ((_trajectory(self.robot, result.path, body, grasp),) if result.ok
                    else None)
 

@@ -100,7 +100,7 @@ def build_world(blocks: int, seed: int) -> tuple[World, ShelfScene]:
     return world, scene
 
 
-def problem(blocks: int = 4, seed: int = 0, motion_time: float = 1.0) -> ShelfProblem:
+def problem(blocks: int = 4, seed: int = 0, motion_time: float | None = None) -> ShelfProblem:
     world, scene = build_world(blocks, seed)
     streams = ShelfStreams(world, scene, np.random.default_rng([seed, blocks, 1]),
                            motion_time=motion_time)

@@ -43,7 +43,7 @@ class ShelfStreams:
     world: World
     scene: ShelfScene
     rng: np.random.Generator
-    motion_time: float = 1.0
+    motion_time: float | None = None  # an optional wall-clock cap on each motion (seconds)
 
     def __post_init__(self) -> None:
         home = tuple(float(v) for v in self.world.robot("panda").configuration())
