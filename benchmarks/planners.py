@@ -46,8 +46,28 @@ SCHEDULE_BACKENDS = {b for b in BACKENDS if b.endswith(("-linear", "-geometric")
 MAIN_BACKENDS = [b for b in BACKENDS if b not in SCHEDULE_BACKENDS]
 
 
-def tasks(quick: bool) -> list[dict]:
-    """Each task: name, family, generator call, and whether it carries the corridor rule."""
+def long_tasks() -> list[dict]:
+    """The long-horizon Shelf tasks (issue 17): red at the back, the goal at the back of another
+    column, every tile in front of both occupied, the corridor rule on; plans of 16-32 steps.
+    Also timed as a whole ``coast-z3 plan`` process (``process_s``)."""
+    from coast_z3.domains.classical import SHELF_LONG_TASKS
+
+    return [{"task": f"shelf-long-{blocks}-{seed}", "family": "shelf-long", "domain": "shelf",
+             "corridor": True, "process": True, "gen": ["shelf_long", [blocks], {"seed": seed}]}
+            for blocks, seed in SHELF_LONG_TASKS]
+
+
+def tasks(quick: bool, only: str | None = None) -> list[dict]:
+    """Each task: name, family, generator call, and whether it carries the corridor rule.
+    ``only``: the families to keep (comma-separated), e.g. ``shelf-long``."""
+    out = _tasks(quick) + long_tasks()
+    if only:
+        keep = set(only.split(","))
+        out = [t for t in out if t["family"] in keep or t["task"] in keep]
+    return out
+
+
+def _tasks(quick: bool) -> list[dict]:
     out: list[dict] = []
     for n in ((8, 12) if quick else (8, 12, 16, 20, 30)):
         out.append({"task": f"blocksworld-{n}", "family": "blocksworld", "domain": "blocksworld",
@@ -119,7 +139,10 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
         if ok and constraints is not None:
             ok = not violations(constraints, task, result.plan)
         row["valid"] = ok
-    if result.plan and constraints is not None and planner_name in ("z3", "pysat"):
+    if spec.get("process"):
+        row["process_s"], row["process_status"] = measure_process(spec, backend, limit)
+    if (result.plan and constraints is not None and planner_name in ("z3", "pysat")
+            and not spec.get("process")):  # long tasks: a cold replan would double the run
         # replanning: one more state-action block (the first pick, in the state it was
         # taken in), warm on the live planner vs cold on a fresh one
         first = next(a for a in result.plan if a.name == "pick")
@@ -142,6 +165,35 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
         row["replan_cold_s"] = time.perf_counter() - t0
         row["replan_status"] = [warm.status.json_status, cold.status.json_status]
     return row
+
+
+def measure_process(spec: dict, backend: str, limit: float) -> tuple[float, str]:
+    """Wall time of a whole ``coast-z3 plan --constraints FILE`` process, as a new user runs
+    it: interpreter start, imports, parse, ground, plan, validate and print."""
+    from coast_z3.domains import classical
+
+    name, args, kwargs = spec["gen"]
+    planner_name, options = BACKENDS[backend]
+    with tempfile.TemporaryDirectory() as tmp:
+        problem = Path(tmp) / "problem.pddl"
+        problem.write_text(getattr(classical, name)(*args, **kwargs), encoding="utf-8")
+        command = [sys.executable, "-m", "coast_z3", "plan", classical.domain_path(spec["domain"]),
+                   str(problem), "--planner", planner_name, "--time-limit", str(limit), "--json"]
+        if "encoding" in options:
+            command += ["--encoding", options["encoding"]]
+        if spec.get("corridor"):
+            rules = Path(tmp) / "corridor.py"
+            rules.write_text(classical.SHELF_CORRIDOR, encoding="utf-8")
+            command += ["--constraints", str(rules)]
+        start = time.perf_counter()
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=limit * 2 + 30,
+                              cwd=tmp)
+        elapsed = time.perf_counter() - start
+    try:
+        status = json.loads(proc.stdout)["status"]
+    except (ValueError, KeyError):
+        status = f"error (exit {proc.returncode})"
+    return elapsed, status
 
 
 def measure_overhead(spec: dict, backend: str, limit: float, repeats: int = 9) -> dict:
@@ -219,7 +271,8 @@ def summarise(rows: list[dict]) -> dict:
     for enc in ("seq", "exists"):
         ratios = [_ratio(t(n, f"z3-{enc}"), t(n, f"pysat-{enc}")) for n in names]
         z3_vs_pysat[enc] = [x for x in ratios if x is not None]
-    shelf = [n for n in names if n.startswith("shelf") and not n.endswith("-overhead")]
+    shelf = [n for n in names if n.startswith("shelf") and not n.endswith("-overhead")
+             and not n.startswith("shelf-long")]
     z3_vs_fd = {n: _ratio(t(n, "z3-exists"), t(n, "fd")) for n in shelf}
     front = [r["parse_ground_s"] for r in rows
              if r["task"].startswith("shelf") and r.get("parse_ground_s") is not None]
@@ -245,8 +298,26 @@ def summarise(rows: list[dict]) -> dict:
         xs = [x for x in xs if x is not None]
         return statistics.median(xs) if xs else None
 
+    def process(task: str, backend: str) -> float | None:
+        r = by.get((task, backend))
+        return (r.get("process_s") if r and r.get("process_status") == "solved" else None)
+
+    long_names = [n for n in names if by.get((n, "fd-lama"), {}).get("family") == "shelf-long"
+                  or n.startswith("shelf-long")]
+    long_vs_lama: dict[str, dict] = {}
+    for b in ("z3-exists", "pysat-exists", "z3-seq", "pysat-seq", "fd"):
+        for kind, get in (("process", process), ("in_process", t)):
+            ratios = [_ratio(get(n, b), get(n, "fd-lama")) for n in long_names]
+            if any(x is not None for x in ratios):
+                unsolved = sum(x is None for x in ratios)
+                long_vs_lama[f"{b} {kind}"] = {
+                    "median": median(ratios),
+                    "max": None if unsolved else max(ratios),
+                    "unsolved_or_missing": unsolved}
+
     return {
         "z3_over_pysat_median": {k: median(v) for k, v in z3_vs_pysat.items()},
+        "long_over_fd_lama": long_vs_lama,
         "z3_over_pysat_max": {k: (max(v) if v else None) for k, v in z3_vs_pysat.items()},
         "shelf_z3_exists_over_fd": z3_vs_fd,
         "shelf_z3_exists_over_fd_median": median(z3_vs_fd.values()),
@@ -283,7 +354,11 @@ def table(rows: list[dict], backends: list[str] | None = None) -> str:
                 cells.append("")
             elif r.get("status") == "solved":
                 mark = "" if r.get("valid") else " INVALID"
-                cells.append(f"{r['time_s']:.3f} ({r['plan_length']}){mark}")
+                cell = f"{r['time_s']:.3f} ({r['plan_length']}){mark}"
+                if r.get("process_s") is not None:
+                    cell += (f" / {r['process_s']:.2f}" if r.get("process_status") == "solved"
+                             else f" / {r.get('process_status')}")
+                cells.append(cell)
             else:
                 cells.append(r.get("status", "?"))
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
@@ -305,6 +380,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--backends", default=None,
                         help="comma-separated (default: all; --quick: without the schedule "
                              "comparison)")
+    parser.add_argument("--tasks", default=None,
+                        help="comma-separated families or task names to run (e.g. shelf-long)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = parser.parse_args(argv)
     limit = args.limit or (10.0 if args.quick else 60.0)
@@ -318,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = _load(out)
     done = {(r["task"], r["backend"]) for r in rows}
     with out.open("a", encoding="utf-8") as sink:
-        for spec in tasks(args.quick):
+        for spec in tasks(args.quick, args.tasks):
             for backend in chosen:
                 if (spec["task"], backend) in done:
                     continue
@@ -348,7 +425,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _summary_text(s: dict) -> str:
-    return "\n".join([
+    long_lines = [f"long shelf, {k} / fd-lama: median {_fmt(v['median'], '{:.2f}')}x, "
+                  f"max {_fmt(v['max'], '{:.2f}')}x"
+                  + (f" ({v['unsolved_or_missing']} unsolved or missing)"
+                     if v["unsolved_or_missing"] else "")
+                  for k, v in s.get("long_over_fd_lama", {}).items()]
+    return "\n".join(long_lines + [
         f"z3 / pysat, median (max): seq {_fmt(s['z3_over_pysat_median']['seq'], '{:.2f}')}x "
         f"({_fmt(s['z3_over_pysat_max']['seq'], '{:.2f}')}x), exists "
         f"{_fmt(s['z3_over_pysat_median']['exists'], '{:.2f}')}x "

@@ -205,6 +205,51 @@ def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: in
     return _problem(name, "shelf", objects, init, [f"(on red {goal_tile})"])
 
 
+def shelf_long(blocks: int, seed: int | random.Random = 0, rows: int = 3,
+               columns: int = 4) -> str:
+    """Symbolic Shelf whose plans are long under the corridor constraint: the red block at the
+    back of one column, the goal the back tile of another, every tile in front of both
+    occupied, the other blocks on random tiles. With 8-9 blocks on the 4x3 shelf only 3-4
+    tiles are free, so the blockers must be shuffled through them: plans of 16-32 steps
+    (``SHELF_LONG_TASKS``). Why a generator of its own: :func:`shelf` leaves the goal's
+    column open, which keeps its plans at 6-12 steps.
+
+    Without the corridor constraint the shortest plan is still 2 steps (pick and place the
+    red block). With ``rows * columns - 2`` blocks or more the task is unsolvable under the
+    corridor rule (no tile left to move a blocker to)."""
+    capacity = rows * columns - 1
+    minimum = 2 * (rows - 1) + 1
+    if rows < 2 or columns < 2:
+        raise ValueError("the long shelf needs at least 2 rows and 2 columns")
+    if not minimum <= blocks <= capacity:
+        raise ValueError(f"between {minimum} and {capacity} blocks fit this shelf's layout")
+    rng = _rng(seed)
+    tiles = [f"t{r}{c}" for r in range(1, rows + 1) for c in range(1, columns + 1)]
+    red_column, goal_column = rng.sample(range(1, columns + 1), 2)
+    red_tile, goal_tile = f"t{rows}{red_column}", f"t{rows}{goal_column}"
+    blocked = ([f"t{r}{red_column}" for r in range(1, rows)]
+               + [f"t{r}{goal_column}" for r in range(1, rows)])
+    others = [t for t in tiles if t not in blocked and t not in (red_tile, goal_tile)]
+    rng.shuffle(others)
+    names = ["red"] + [f"b{i}" for i in range(1, blocks)]
+    placed = {"red": red_tile}
+    placed.update(zip(names[1:], blocked + others))
+    init = [f"(on {b} {t})" for b, t in placed.items()] + ["(handempty)", "(red red)"]
+    init += [f"(free {t})" for t in tiles if t not in placed.values()]
+    init += [f"(in-front t{r}{c} t{s}{c})" for c in range(1, columns + 1)
+             for s in range(1, rows + 1) for r in range(1, s)]
+    objects = f"{' '.join(names)} - block {' '.join(tiles)} - tile"
+    seed_name = seed if isinstance(seed, int) else "rng"
+    return _problem(f"shelf-long-{blocks}-{seed_name}", "shelf", objects, init,
+                    [f"(on red {goal_tile})"])
+
+
+#: (blocks, seed) of the long-horizon benchmark tasks: for 8 and 9 blocks, the first three
+#: seeds whose plans under the corridor rule need 16 steps or more (8 blocks, seeds 2 and 3:
+#: 12 and 14 steps; 7 blocks: 10-14 steps; 10 blocks: unsolvable).
+SHELF_LONG_TASKS = ((8, 0), (8, 1), (8, 4), (9, 0), (9, 1), (9, 2))
+
+
 def _problem(name: str, domain: str, objects: str, init: list[str], goal: list[str],
              metric: bool = False) -> str:
     lines = [f"(define (problem {name})", f"  (:domain {domain})",
