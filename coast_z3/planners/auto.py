@@ -50,6 +50,7 @@ class AutoPlanner:
 
 
 def auto_planner(encoding: str = "exists", schedule: str = "interleaved",
-                 max_horizon: int = 200, mutexes: bool = True, step: int = 5) -> AutoPlanner:
+                 max_horizon: int = 200, mutexes: bool = True, step: int = 5,
+                 symmetry: bool = True) -> AutoPlanner:
     return AutoPlanner(encoding=encoding, schedule=schedule, max_horizon=max_horizon,
-                       mutexes=mutexes, step=step)
+                       mutexes=mutexes, step=step, symmetry=symmetry)

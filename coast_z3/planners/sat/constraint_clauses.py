@@ -82,6 +82,59 @@ class ConstraintClauses:
         self._relevant: dict[tuple[frozenset[int], int], list[int]] = {}
         self._changers_of: dict[frozenset[int], list[int]] = {}
         self._reads_next: dict[Formula, bool] = {}
+        # exactly-one groups: "some member but m" is "not m"
+        self._rest_of: dict[frozenset[int], int] = {}
+        self._group_of: dict[int, list[frozenset[int]]] = {}
+        for group in encoding.exactly_one:
+            members = frozenset(group)
+            for m in group:
+                self._rest_of[members - {m}] = m
+                self._group_of.setdefault(m, []).append(members)
+        self._simple: dict[Formula, Formula] = {}
+
+    def simplify(self, x: Formula) -> Formula:
+        """``x`` with every disjunction that holds all members of an exactly-one group but
+        one, ``m``, over the same step, rewritten to ``not m`` (equivalent in every reachable
+        state). The corridor rule's "some block stands on f" becomes "f is not free"."""
+        if x is True or x is False or x[0] == "f" or not self._rest_of:
+            return x
+        cached = self._simple.get(x)
+        if cached is not None:
+            return cached
+        if x[0] == "not":
+            result: Formula = ("not", self.simplify(x[1]))
+        else:
+            parts = [self.simplify(y) for y in x[1]]
+            if x[0] == "or":
+                parts = self._merge_groups(parts)
+            result = (x[0], tuple(parts)) if len(parts) != 1 else parts[0]
+        self._simple[x] = result
+        return result
+
+    def _merge_groups(self, parts: list[Formula]) -> list[Formula]:
+        by_group: dict[tuple[frozenset[int], int], set[int]] = {}
+        for y in parts:
+            if y is not True and y is not False and y[0] == "f":
+                for members in self._group_of.get(y[1], ()):
+                    by_group.setdefault((members, y[2]), set()).add(y[1])
+        replaced: dict[tuple[int, int], Formula] = {}  # (fact, offset) -> its replacement
+        for (members, offset), present in by_group.items():
+            missing = members - present
+            if len(missing) == 1:
+                (m,) = missing
+                for f in present:
+                    replaced.setdefault((f, offset), ("not", ("f", m, offset)))
+        if not replaced:
+            return parts
+        out: list[Formula] = []
+        seen: set[Formula] = set()
+        for y in parts:
+            if y is not True and y is not False and y[0] == "f":
+                y = replaced.get((y[1], y[2]), y)
+            if y not in seen:
+                seen.add(y)
+                out.append(y)
+        return out
 
     # ------------------------------------------------------------------ formulas
     def literal(self, x: Formula, t: int, clauses: list[Clause]) -> int | bool:
@@ -266,10 +319,18 @@ class ConstraintEmitter:
         actions = h.enc.steps[t].actions
         if isinstance(c, GroundForbid):
             for a, when in c.instances:
-                lit = h.literal(when, t, clauses)
-                if lit is False:
-                    continue
-                self._guard(clauses, [[-actions[a]] + ([] if lit is True else [-lit])])
+                simple = h.simplify(when)
+                if simple is not True and simple is not False and simple[0] == "or":
+                    # "a -> not (d1 or d2 ...)" as one clause per disjunct: no Tseitin variable
+                    for d in simple[1]:
+                        lit = h.literal(d, t, clauses)
+                        if lit is not False:
+                            self._guard(clauses, [[-actions[a]] + ([] if lit is True else [-lit])])
+                else:
+                    lit = h.literal(simple, t, clauses)
+                    if lit is False:
+                        continue
+                    self._guard(clauses, [[-actions[a]] + ([] if lit is True else [-lit])])
                 if not h.exists:
                     continue
                 if h.reads_next(when):

@@ -12,6 +12,14 @@ solver can be extended one transition at a time and keep what it learned. Two en
   a binary clause per pair when there are few (none for mutually exclusive preconditions),
   else a linear-size chain per fact.
 
+Symmetry breaking (both encodings), guarded by one literal (:attr:`Encoding.symmetry`) that the
+planner assumes while the constraints allow it: empty steps come last (a plan of ``k`` steps
+fits a horizon ``h`` in C(h, k) ways otherwise, and an unsatisfiable horizon must refute every
+one), and an action is never followed at the next step by its *inverse* (pick a block and put
+it back), when both run alone in their steps. Any plan becomes one of that form, no longer, by
+dropping inverse pairs and moving empty steps to the end: the states that remain are states of
+the original plan, so constraints over states and over the actions taken in them still hold.
+
 Both use explanatory frame axioms: a basic fact changes only if an action that changes it is
 taken (conditional effects get a *firing* variable each). Static facts are not variables at all
 (the grounder removed them). Derived facts are defined at every step by their axioms: Clark
@@ -110,7 +118,7 @@ class Encoding:
     pair_factor = 2
 
     def __init__(self, task: GroundTask, semantics: str = "exists",
-                 mutexes: Iterable[Sequence[int]] = ()) -> None:
+                 mutexes: Iterable[Sequence[int]] = (), symmetry: bool = True) -> None:
         if semantics not in ("seq", "exists"):
             raise ValueError(f"unknown encoding {semantics!r}; use 'seq' or 'exists'")
         self.task = task
@@ -124,6 +132,113 @@ class Encoding:
             self._order, self._exclusions, self._chains = self._exists_step_order()
         else:
             self._order, self._exclusions, self._chains = list(range(len(task.actions))), [], []
+        #: mutex groups of which exactly one member is always true (see _exactly_one)
+        self.exactly_one = self._exactly_one()
+        #: the literal that switches the symmetry-breaking clauses on (0: none were made)
+        self.symmetry = self.vars.new() if symmetry else 0
+        self.inverse_pairs = self._inverse_pairs() if symmetry else []
+        self._nonempty: list[int] = []  # per step: "some action is taken at this step"
+
+    def _exactly_one(self) -> list[tuple[int, ...]]:
+        """The mutex groups that are never empty: one member true initially, and every
+        action that deletes a member adds one (no conditional effect deletes one). Why: the
+        "at least one" half is then a clause per step that the solver would otherwise have to
+        learn (a tile is free or a block is on it), and constraints that read "some block on
+        f" become "f not free" (ConstraintClauses), binary clauses instead of a disjunction."""
+        task = self.task
+        result = []
+        for group in self.mutexes:
+            members = set(group)
+            if len(members & task.init) != 1 or members & task.derived:
+                continue
+            if all(not (members & (set(a.delete) - set(a.add))) or members & set(a.add)
+                   for a in task.actions) and not any(
+                    members & set(e.delete) for a in task.actions for e in a.conditional):
+                result.append(tuple(group))
+        return result
+
+    # ----------------------------------------------------------------- symmetry
+    def _solitary(self) -> list[bool]:
+        """Per action: does the encoding keep it alone in its step? Always with ``seq``. With
+        ∃-step, when a mutex group has a member in every action's precondition (the hand of
+        a one-hand domain) and every action that requires this action's member also deletes
+        it: then each such pair disables one another whichever runs first, and actions that
+        require another member of the group exclude it. O(actions x groups), no pair test."""
+        n = len(self.task.actions)
+        if self.semantics == "seq":
+            return [True] * n
+        result = [False] * n
+        for group in self.mutexes:
+            members = set(group)
+            required: list[int] = []  # per action, the one member of the group it requires
+            for action in self.task.actions:
+                mine = [f for f in action.pre_pos if f in members]
+                if len(mine) != 1:
+                    break
+                required.append(mine[0])
+            else:
+                all_delete: dict[int, bool] = {}  # member -> every requirer deletes it
+                for action, f in zip(self.task.actions, required):
+                    deletes = f in action.delete and f not in action.add
+                    all_delete[f] = all_delete.get(f, True) and deletes
+                for a, f in enumerate(required):
+                    result[a] = result[a] or all_delete[f]
+        return result
+
+    def _inverse_pairs(self) -> list[tuple[int, int]]:
+        """(a, b) where b right after a restores the state a ran in, whatever it was: a's
+        adds were false before (negative precondition, or excluded by a required fact of the
+        same mutex group), its deletes true (required), and b adds exactly what a deleted,
+        deletes exactly what a added, and needs only what holds after a. Only basic facts,
+        no conditional effects; both actions alone in their steps."""
+        task = self.task
+        group_of: dict[int, list[int]] = defaultdict(list)
+        for gi, group in enumerate(self.mutexes):
+            for f in group:
+                group_of[f].append(gi)
+        solitary = self._solitary()
+        by_effects: dict[tuple[frozenset[int], frozenset[int]], list[int]] = defaultdict(list)
+        plain = []
+        for i, action in enumerate(task.actions):
+            facts = (*action.pre_pos, *action.pre_neg, *action.add, *action.delete)
+            ok = (solitary[i] and not action.conditional
+                  and not any(f in task.derived for f in facts))
+            plain.append(ok)
+            if ok:
+                adds = frozenset(action.add)
+                by_effects[(adds, frozenset(action.delete) - adds)].append(i)
+        pairs = []
+        for i, a in enumerate(task.actions):
+            if not plain[i]:
+                continue
+            adds = frozenset(a.add)
+            dels = frozenset(a.delete) - adds
+            if not dels <= set(a.pre_pos):
+                continue
+            required_groups = {gi for p in a.pre_pos for gi in group_of.get(p, ())}
+            if not all(f in a.pre_neg or (f not in a.pre_pos and any(
+                    gi in required_groups for gi in group_of.get(f, ()))) for f in adds):
+                continue
+            after_pos = adds | (set(a.pre_pos) - dels)
+            after_neg = dels | (set(a.pre_neg) - adds)
+            for j in by_effects.get((dels, adds), ()):
+                b = task.actions[j]
+                if set(b.pre_pos) <= after_pos and set(b.pre_neg) <= after_neg:
+                    pairs.append((i, j))
+        return pairs
+
+    def _symmetry_clauses(self, t: int, clauses: list[Clause]) -> None:
+        actions = self.steps[t].actions
+        nonempty = self.vars.new()
+        # the definitions need no guard: nonempty may always be taken as "some action"
+        clauses.extend([-x, nonempty] for x in actions)
+        clauses.append([-nonempty, *actions])
+        self._nonempty.append(nonempty)
+        g = self.symmetry
+        if t > 0:
+            clauses.append([-g, -nonempty, self._nonempty[t - 1]])
+            before = self.steps[t - 1].actions
+            clauses.extend([-g, -before[a], -actions[b]] for a, b in self.inverse_pairs)
 
     # ----------------------------------------------------------------- analysis
     def _analyse_axioms(self) -> None:
@@ -484,9 +599,13 @@ class Encoding:
         facts = self._fact_layer(clauses, basic_vars)
         self.steps[t] = StepVariables(before, actions)
         self.steps.append(StepVariables(facts, ()))
+        if self.symmetry:
+            self._symmetry_clauses(t, clauses)
         for group in self.mutexes:  # invariants at the new step (redundant but strong)
             lits = [facts[f] for f in group if facts[f]]
             clauses.extend(_at_most_one(lits, self.vars))
+        for group in self.exactly_one:
+            clauses.append([facts[f] for f in group])
         return clauses
 
     def goal(self, t: int) -> tuple[int, list[Clause]]:

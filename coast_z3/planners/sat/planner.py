@@ -19,7 +19,12 @@ import math
 import time
 from typing import Any
 
-from ...constraints.grounding import ConstraintGrounder
+from ...constraints.grounding import (
+    ConstraintGrounder,
+    GroundBefore,
+    GroundConstraint,
+    GroundInvariant,
+)
 from ...constraints.model import Constraint, ConstraintSet, Z3Callback
 from ...errors import PlannerError
 from ...pddl.invariants import mutex_groups
@@ -72,12 +77,12 @@ class SatSession:
     """One ground task encoded on one persistent solver, with constraints that come and go."""
 
     def __init__(self, task: GroundTask, solver: str = "z3", encoding: str = "exists",
-                 mutexes: bool = True, context=None) -> None:
+                 mutexes: bool = True, context=None, symmetry: bool = True) -> None:
         self.task = task
         t0 = time.perf_counter()
         self.groups = mutex_groups(task) if mutexes else ()
         self.invariant_time_s = time.perf_counter() - t0
-        self.encoding = Encoding(task, encoding, self.groups)
+        self.encoding = Encoding(task, encoding, self.groups, symmetry=symmetry)
         self.solver = (SOLVERS[solver](context=context) if context is not None
                        else SOLVERS[solver]())
         self.solver_name = solver
@@ -223,8 +228,23 @@ class SatSession:
             self._goals[horizon] = g
         return g
 
+    def symmetry_on(self) -> bool:
+        """May the symmetry-breaking clauses be assumed under today's constraints? Not with
+        an ordering constraint (dropping an inverse pair may drop its first action), a
+        transition invariant (moving empty steps changes which states repeat) or a raw Z3
+        callback (opaque)."""
+        if not self.encoding.symmetry:
+            return False
+        for act in self.active.values():
+            if act.emitter is None or not _symmetry_safe(act.emitter.c, self.helper):
+                return False
+        return True
+
     def _active_tracks(self) -> set[int]:
-        return {act.track for act in self.active.values()}
+        tracks = {act.track for act in self.active.values()}
+        if self.symmetry_on():
+            tracks.add(self.encoding.symmetry)  # cores may name it: see solve
+        return tracks
 
     def known_unsat(self, horizon: int) -> bool:
         tracks = self._active_tracks()
@@ -240,11 +260,15 @@ class SatSession:
         goal = self.goal(horizon)
         while True:
             tracks = [act.track for act in self.active.values() if act.emitted]
+            symmetry = self.encoding.symmetry if self.symmetry_on() else 0
+            if symmetry:
+                tracks.append(symmetry)
             answer = self.solver.solve([goal, *tracks], deadline, conflicts)
             self._plans.pop(horizon, None)
             if answer is False:
                 failed = set(self.solver.failed_assumptions())
-                core = frozenset(v for v in failed if v in self._track_ids)
+                # the symmetry literal stays in the core: without it the horizon may be sat
+                core = frozenset(v for v in failed if v in self._track_ids or v == symmetry)
                 self._unsat.setdefault(horizon, []).append(core)
             if not answer:
                 return answer
@@ -261,7 +285,9 @@ class SatSession:
     def last_core(self, horizon: int) -> list[str]:
         tracks = self._active_tracks()
         cores = [c for c in self._unsat.get(horizon, ()) if c <= tracks]
-        return sorted(self._track_ids[v] for v in min(cores, key=len)) if cores else []
+        if not cores:
+            return []
+        return sorted(self._track_ids[v] for v in min(cores, key=len) if v in self._track_ids)
 
     def checker(self) -> PlanChecker:
         """Checks a sequential plan against the active declarative constraints (raw Z3
@@ -288,6 +314,14 @@ class SatSession:
             true = self.solver.true_among(self.encoding.action_variables(horizon))
             plan = self._plans[horizon] = self.encoding.decode(true, horizon)
         return plan
+
+
+def _symmetry_safe(c: GroundConstraint, helper: ConstraintClauses) -> bool:
+    if isinstance(c, GroundBefore):
+        return False
+    if isinstance(c, GroundInvariant):
+        return not any(helper.reads_next(x) for x in c.formulas)
+    return True
 
 
 def _same(a: Constraint | Z3Callback, b: Constraint | Z3Callback) -> bool:
@@ -341,7 +375,8 @@ class SatPlanner:
     """The ``z3`` and ``pysat`` backends: same encodings, different solvers."""
 
     def __init__(self, solver: str = "z3", encoding: str = "exists", schedule: str = "interleaved",
-                 max_horizon: int = 200, mutexes: bool = True, step: int = 5) -> None:
+                 max_horizon: int = 200, mutexes: bool = True, step: int = 5,
+                 symmetry: bool = True) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"unknown SAT solver {solver!r}; use one of {sorted(SOLVERS)}")
         if encoding not in ("seq", "exists"):
@@ -357,6 +392,7 @@ class SatPlanner:
         self.schedule = schedule
         self.max_horizon = max_horizon
         self.use_mutexes = mutexes
+        self.symmetry = symmetry
         self.session: SatSession | None = None
         self._context = None
         if schedule != "interleaved":
@@ -371,7 +407,7 @@ class SatPlanner:
 
             self._context = z3.Context()  # shared by this planner's sessions, one per task
         self.session = SatSession(task, self.solver_name, self.encoding, self.use_mutexes,
-                                  context=self._context)
+                                  context=self._context, symmetry=self.symmetry)
         return self.session, False
 
     def solve(self, task: GroundTask, constraints: ConstraintSet | None = None, *,
@@ -482,10 +518,10 @@ class SatPlanner:
 
 
 def z3_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
-               mutexes: bool = True, step: int = 5) -> SatPlanner:
-    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step)
+               mutexes: bool = True, step: int = 5, symmetry: bool = True) -> SatPlanner:
+    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step, symmetry)
 
 
 def pysat_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
-                  mutexes: bool = True, step: int = 5) -> SatPlanner:
-    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes, step)
+                  mutexes: bool = True, step: int = 5, symmetry: bool = True) -> SatPlanner:
+    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes, step, symmetry)
