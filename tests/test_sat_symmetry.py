@@ -47,6 +47,12 @@ def test_parallel_actions_get_no_inverse_pairs_under_exists_step():
     assert not Encoding(task, "exists", groups).inverse_pairs
 
 
+HARMLESS = {  # an eagerly emitted constraint that no plan can break: switches symmetry on
+    "blocksworld": lambda c: c.never(c.fact("holding", "b1") & c.fact("handempty")),
+    "gripper": lambda c: c.never(c.fact("at", "ball1", "rooma") & c.fact("at", "ball1", "roomb")),
+}
+
+
 @pytest.mark.parametrize("solver", ["z3", "pysat"])
 @pytest.mark.parametrize("problem", ["shelf-5", "shelf-long-5", "blocksworld-5", "gripper-3"])
 def test_symmetry_breaking_keeps_the_step_optimal_length(solver, problem):
@@ -55,17 +61,26 @@ def test_symmetry_breaking_keeps_the_step_optimal_length(solver, problem):
                 else classical.shelf_long(5, 2, columns=3))
         domain, problem_model, task = _shelf(text)
         rules = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem_model)
+        eager = None
     else:
         name, n = problem.split("-")
         domain = parse_domain(classical.domain_text(name))
         problem_model = parse_problem(getattr(classical, name)(int(n)), domain)
-        task, rules = ground(domain, problem_model), None
+        task = ground(domain, problem_model)
+        c = ConstraintBuilder(domain, problem_model)
+        HARMLESS[name](c)
+        rules = c.build()
+        eager = rules.constraints[0]
     lengths = []
     for symmetry in (True, False):
         planner = SatPlanner(solver, "seq", "linear", symmetry=symmetry)
+        if eager is not None:
+            session, _ = planner.session_for(task)
+            session.add(eager, lazy=False)
         result = planner.solve(task, rules)
         assert result.status is PlanStatus.SOLVED
         assert validate_plan(domain, problem_model, result.plan).valid
+        assert result.stats["symmetry"] is symmetry
         lengths.append(result.stats["horizon"])
     assert lengths[0] == lengths[1]
 
@@ -74,6 +89,8 @@ def test_symmetry_is_off_under_an_ordering_constraint_and_on_under_forbid():
     domain, problem, task = _shelf(classical.shelf(4, 0))
     session = SatSession(task, "pysat", "seq")
     session.sync(constraints_from_source(classical.SHELF_CORRIDOR, domain, problem))
+    assert not session.symmetry_on()  # lazy: nothing emitted yet, nothing to break
+    assert session.solve(2, None) is False  # the 2-step plan breaks the corridor: emitted
     assert session.symmetry_on()
     c = ConstraintBuilder(domain, problem)
     c.before(c.action("pick", "b1"), c.action("pick", "red"), id="b1-first")

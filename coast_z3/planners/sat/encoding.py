@@ -138,6 +138,7 @@ class Encoding:
         self.symmetry = self.vars.new() if symmetry else 0
         self.inverse_pairs = self._inverse_pairs() if symmetry else []
         self._nonempty: list[int] = []  # per step: "some action is taken at this step"
+        self.symmetry_started = False  # are the clauses made (start_symmetry)?
 
     def _exactly_one(self) -> list[tuple[int, ...]]:
         """The mutex groups that are never empty: one member true initially, and every
@@ -226,6 +227,17 @@ class Encoding:
                 if set(b.pre_pos) <= after_pos and set(b.pre_neg) <= after_neg:
                     pairs.append((i, j))
         return pairs
+
+    def start_symmetry(self) -> list[Clause]:
+        """Make the symmetry-breaking clauses, for every step so far and from now on. The
+        planner starts them only when it will assume the literal: unused they still cost the
+        solver (blocksworld-12: 1.35x)."""
+        clauses: list[Clause] = []
+        if self.symmetry and not self.symmetry_started:
+            self.symmetry_started = True
+            for t in range(self.horizon):
+                self._symmetry_clauses(t, clauses)
+        return clauses
 
     def _symmetry_clauses(self, t: int, clauses: list[Clause]) -> None:
         actions = self.steps[t].actions
@@ -599,7 +611,7 @@ class Encoding:
         facts = self._fact_layer(clauses, basic_vars)
         self.steps[t] = StepVariables(before, actions)
         self.steps.append(StepVariables(facts, ()))
-        if self.symmetry:
+        if self.symmetry_started:
             self._symmetry_clauses(t, clauses)
         for group in self.mutexes:  # invariants at the new step (redundant but strong)
             lits = [facts[f] for f in group if facts[f]]

@@ -229,16 +229,20 @@ class SatSession:
         return g
 
     def symmetry_on(self) -> bool:
-        """May the symmetry-breaking clauses be assumed under today's constraints? Not with
+        """Is the symmetry-breaking literal assumed under today's constraints? Only once a
+        declarative constraint is emitted (measured: the corridor-constrained long shelf
+        tasks 1.9x faster with it, unconstrained blocksworld-12 1.35x slower), and not with
         an ordering constraint (dropping an inverse pair may drop its first action), a
         transition invariant (moving empty steps changes which states repeat) or a raw Z3
         callback (opaque)."""
         if not self.encoding.symmetry:
             return False
+        emitted = False
         for act in self.active.values():
             if act.emitter is None or not _symmetry_safe(act.emitter.c, self.helper):
                 return False
-        return True
+            emitted = emitted or act.emitted
+        return emitted
 
     def _active_tracks(self) -> set[int]:
         tracks = {act.track for act in self.active.values()}
@@ -262,6 +266,10 @@ class SatSession:
             tracks = [act.track for act in self.active.values() if act.emitted]
             symmetry = self.encoding.symmetry if self.symmetry_on() else 0
             if symmetry:
+                if not self.encoding.symmetry_started:
+                    t0 = time.perf_counter()
+                    self._add(self.encoding.start_symmetry())
+                    self.encode_s += time.perf_counter() - t0
                 tracks.append(symmetry)
             answer = self.solver.solve([goal, *tracks], deadline, conflicts)
             self._plans.pop(horizon, None)
@@ -433,6 +441,7 @@ class SatPlanner:
         outcome, horizon, calls = search(session, deadline)
         solve_s = time.perf_counter() - t0
         stats.update(variables=session.encoding.vars.count, solver_calls=calls,
+                     symmetry=session.symmetry_on(),
                      constraints_emitted=sum(a.emitted for a in session.active.values()),
                      lazy_activations=session.activations - activations_before)
         if outcome == "sat":
