@@ -48,7 +48,7 @@ MAIN_BACKENDS = [b for b in BACKENDS if b not in SCHEDULE_BACKENDS]
 
 def long_tasks() -> list[dict]:
     """The long-horizon Shelf tasks (issue 17): red at the back, the goal at the back of another
-    column, every tile in front of both occupied, the corridor rule on; plans of 16-32 steps.
+    column, every tile in front of both occupied, the corridor rule on; plans of 14-34 steps.
     Also timed as a whole ``coast-z3 plan`` process (``process_s``)."""
     from coast_z3.domains.classical import SHELF_LONG_TASKS
 

@@ -210,7 +210,7 @@ def shelf_long(blocks: int, seed: int | random.Random = 0, rows: int = 3,
     """Symbolic Shelf whose plans are long under the corridor constraint: the red block at the
     back of one column, the goal the back tile of another, every tile in front of both
     occupied, the other blocks on random tiles. With 8-9 blocks on the 4x3 shelf only 3-4
-    tiles are free, so the blockers must be shuffled through them: plans of 16-32 steps
+    tiles are free, so the blockers must be shuffled through them: plans of 14-34 steps
     (``SHELF_LONG_TASKS``). Why a generator of its own: :func:`shelf` leaves the goal's
     column open, which keeps its plans at 6-12 steps.
 
@@ -244,9 +244,10 @@ def shelf_long(blocks: int, seed: int | random.Random = 0, rows: int = 3,
                     [f"(on red {goal_tile})"])
 
 
-#: (blocks, seed) of the long-horizon benchmark tasks: for 8 and 9 blocks, the first three
-#: seeds whose plans under the corridor rule need 16 steps or more (8 blocks, seeds 2 and 3:
-#: 12 and 14 steps; 7 blocks: 10-14 steps; 10 blocks: unsolvable).
+#: (blocks, seed) of the long-horizon benchmark tasks, 8 and 9 blocks: shortest plans found
+#: under the corridor rule of 14 (8-0: chosen on a first probe's 16-step plans, later runs
+#: find 14), 16 (8-1, 8-4; fd's) and 18 (9-x; fd's) steps; 8 blocks, seeds 2 and 3: 12 and 14 steps;
+#: 7 blocks: 10-14 steps; 10 blocks: unsolvable.
 SHELF_LONG_TASKS = ((8, 0), (8, 1), (8, 4), (9, 0), (9, 1), (9, 2))
 
 
