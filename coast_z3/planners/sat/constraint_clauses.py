@@ -82,21 +82,22 @@ class ConstraintClauses:
         self._relevant: dict[tuple[frozenset[int], int], list[int]] = {}
         self._changers_of: dict[frozenset[int], list[int]] = {}
         self._reads_next: dict[Formula, bool] = {}
-        # exactly-one groups: "some member but m" is "not m"
-        self._rest_of: dict[frozenset[int], int] = {}
-        self._group_of: dict[int, list[frozenset[int]]] = {}
-        for group in encoding.exactly_one:
-            members = frozenset(group)
-            for m in group:
-                self._rest_of[members - {m}] = m
-                self._group_of.setdefault(m, []).append(members)
+        # exactly-one groups, member -> its groups; made on the first simplify
+        self._group_of: dict[int, list[frozenset[int]]] | None = None
         self._simple: dict[Formula, Formula] = {}
 
     def simplify(self, x: Formula) -> Formula:
         """``x`` with every disjunction that holds all members of an exactly-one group but
         one, ``m``, over the same step, rewritten to ``not m`` (equivalent in every reachable
         state). The corridor rule's "some block stands on f" becomes "f is not free"."""
-        if x is True or x is False or x[0] == "f" or not self._rest_of:
+        if x is True or x is False or x[0] == "f":
+            return x
+        if self._group_of is None:
+            self._group_of = {}
+            for group in self.enc.exactly_one:
+                for m in group:
+                    self._group_of.setdefault(m, []).append(frozenset(group))
+        if not self._group_of:
             return x
         cached = self._simple.get(x)
         if cached is not None:
@@ -115,7 +116,7 @@ class ConstraintClauses:
         by_group: dict[tuple[frozenset[int], int], set[int]] = {}
         for y in parts:
             if y is not True and y is not False and y[0] == "f":
-                for members in self._group_of.get(y[1], ()):
+                for members in self._group_of.get(y[1], ()):  # type: ignore[union-attr]
                     by_group.setdefault((members, y[2]), set()).add(y[1])
         replaced: dict[tuple[int, int], Formula] = {}  # (fact, offset) -> its replacement
         for (members, offset), present in by_group.items():

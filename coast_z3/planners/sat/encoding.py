@@ -132,19 +132,34 @@ class Encoding:
             self._order, self._exclusions, self._chains = self._exists_step_order()
         else:
             self._order, self._exclusions, self._chains = list(range(len(task.actions))), [], []
-        #: mutex groups of which exactly one member is always true (see _exactly_one)
-        self.exactly_one = self._exactly_one()
         #: the literal that switches the symmetry-breaking clauses on (0: none were made)
         self.symmetry = self.vars.new() if symmetry else 0
-        self.inverse_pairs = self._inverse_pairs() if symmetry else []
+        # analyses made on first use: a short unconstrained task never needs them (2-3 ms)
+        self._exactly_one_groups: list[tuple[int, ...]] | None = None
+        self._inverse: list[tuple[int, int]] | None = None
         self._nonempty: list[int] = []  # per step: "some action is taken at this step"
         self.symmetry_started = False  # are the clauses made (start_symmetry)?
+
+    @property
+    def exactly_one(self) -> list[tuple[int, ...]]:
+        """Mutex groups of which exactly one member is always true (see _exactly_one)."""
+        if self._exactly_one_groups is None:
+            self._exactly_one_groups = self._exactly_one()
+        return self._exactly_one_groups
+
+    @property
+    def inverse_pairs(self) -> list[tuple[int, int]]:
+        """(a, b): b right after a restores the state, both alone in their steps."""
+        if self._inverse is None:
+            self._inverse = self._inverse_pairs() if self.symmetry else []
+        return self._inverse
 
     def _exactly_one(self) -> list[tuple[int, ...]]:
         """The mutex groups that are never empty: one member true initially, and every
         action that deletes a member adds one (no conditional effect deletes one). Why: the
         "at least one" half is then a clause per step that the solver would otherwise have to
-        learn (a tile is free or a block is on it), and constraints that read "some block on
+        learn (a tile is free or a block is on it; made with the symmetry clauses, see
+        start_symmetry), and constraints that read "some block on
         f" become "f not free" (ConstraintClauses), binary clauses instead of a disjunction."""
         task = self.task
         result = []
@@ -229,9 +244,11 @@ class Encoding:
         return pairs
 
     def start_symmetry(self) -> list[Clause]:
-        """Make the symmetry-breaking clauses, for every step so far and from now on. The
-        planner starts them only when it will assume the literal: unused they still cost the
-        solver (blocksworld-12: 1.35x)."""
+        """Make the symmetry-breaking clauses, and the at-least-one clauses of the
+        exactly-one groups, for every step so far and from now on. The planner starts them
+        only when it will assume the literal (an emitted constraint): on unconstrained tasks
+        both cost more than they prune (in-process A/B: blocksworld-12 1.35x slower with the
+        symmetry clauses, gripper-10 seq 1.7x with the at-least-one clauses)."""
         clauses: list[Clause] = []
         if self.symmetry and not self.symmetry_started:
             self.symmetry_started = True
@@ -246,6 +263,9 @@ class Encoding:
         clauses.extend([-x, nonempty] for x in actions)
         clauses.append([-nonempty, *actions])
         self._nonempty.append(nonempty)
+        facts = self.steps[t + 1].facts
+        for group in self.exactly_one:  # implied by the encoding: no guard
+            clauses.append([facts[f] for f in group])
         g = self.symmetry
         if t > 0:
             clauses.append([-g, -nonempty, self._nonempty[t - 1]])
@@ -616,8 +636,6 @@ class Encoding:
         for group in self.mutexes:  # invariants at the new step (redundant but strong)
             lits = [facts[f] for f in group if facts[f]]
             clauses.extend(_at_most_one(lits, self.vars))
-        for group in self.exactly_one:
-            clauses.append([facts[f] for f in group])
         return clauses
 
     def goal(self, t: int) -> tuple[int, list[Clause]]:
