@@ -311,19 +311,25 @@ def test_an_axiom_is_joined_on_the_atoms_inside_its_exists():
     assert task.stats.candidate_actions < objects * 4
 
 
+def _count_bindings(monkeypatch, cls, method: str) -> list:
+    """Wrap a binding generator of ``cls``: the list fills with every binding it yields."""
+    seen: list = []
+    original = getattr(cls, method)
+
+    def counting(self, variables, binding):
+        for found in original(self, variables, binding):
+            seen.append(found)
+            yield found
+
+    monkeypatch.setattr(cls, method, counting)
+    return seen
+
+
 def test_the_validator_tries_an_axiom_on_the_atoms_inside_its_exists(monkeypatch):
     from coast_z3.pddl import validate
 
     domain, problem = _unsafe_pose_task(6)
-    tried = []
-    original = validate._Evaluator.bindings
-
-    def counting(self, variables, binding):
-        for found in original(self, variables, binding):
-            tried.append(found)
-            yield found
-
-    monkeypatch.setattr(validate._Evaluator, "bindings", counting)
+    tried = _count_bindings(monkeypatch, validate._Evaluator, "bindings")
     derived = Simulator(domain, problem).derived_atoms()
     assert not derived  # optimistically every pose is collision-free
     objects = len(problem.objects) + len(domain.constants)
@@ -356,15 +362,7 @@ def test_a_universal_over_an_implied_conjunction_joins_its_static_guard(monkeypa
     grounding = importlib.import_module("coast_z3.pddl.ground")  # the module, not ground()
     domain = parse_domain(IMPLY_DOMAIN)
     problem = parse_problem(_imply_problem(30), domain)
-    pairs = []
-    original = grounding._Grounder._quantified
-
-    def counting(self, variables, binding):
-        for found in original(self, variables, binding):
-            pairs.append(found)
-            yield found
-
-    monkeypatch.setattr(grounding._Grounder, "_quantified", counting)
+    pairs = _count_bindings(monkeypatch, grounding._Grounder, "_quantified")
     task = ground(domain, problem)
     assert len(pairs) < 30 * 30 / 4  # the pose atoms per candidate, not 60 x 60 objects
     # b1 at p1 collides (no cfree) and never moves: the placement is impossible
