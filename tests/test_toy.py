@@ -65,3 +65,12 @@ def test_picture_is_a_labelled_scene_of_the_right_size_and_stable():
     assert text == bundled.describe(12)
     assert "b1: centre 13.000, width 1.800, occupies [12.100, 13.900], in goal, table" in text
     assert "Goal: red inside the goal region." in text
+
+
+def test_the_kinematic_toy_needs_its_moves_and_incremental_solves_it():
+    from coast_z3 import solve
+
+    s = solve(toy.kinematic_problem(2, 0), method="incremental", seed=0, max_time=60)
+    assert s.stats["status"] == "solved"
+    assert [a.name for a in s.plan] == ["move", "pick", "move", "place"] * 2
+    assert s.stats["refinement_failures"] <= 2

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-from ...streams.generator import from_gen_fn, from_test
+from ...streams.generator import from_fn, from_gen_fn, from_test
 from ...streams.language import PDDLProblem
 
 DOMAIN = """(define (domain toy-line) (:requirements :strips :derived-predicates :equality)
@@ -141,6 +141,51 @@ def problem(n: int = 2, seed: int = 0) -> PDDLProblem:
                   "test-cfree": from_test(made.cfree)}
     return PDDLProblem(DOMAIN, made.constant_map, STREAMS, stream_map, list(made.init),
                        made.goal)
+
+
+KINEMATIC_DOMAIN = """(define (domain toy-kin) (:requirements :strips :derived-predicates :equality)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
+               (Contained ?b ?p ?r) (In ?b ?r) (CFree ?b ?p ?b2 ?p2) (UnsafePose ?b ?p)
+               (Conf ?q) (AtConf ?q) (Kin ?b ?p ?q) (Motion ?q1 ?q2))
+  (:derived (UnsafePose ?b ?p)
+    (exists (?b2 ?p2) (and (Pose ?b ?p) (Block ?b2) (AtPose ?b2 ?p2)
+                           (not (= ?b ?b2)) (not (CFree ?b ?p ?b2 ?p2)))))
+  (:action move :parameters (?q1 ?q2)
+    :precondition (and (AtConf ?q1) (Motion ?q1 ?q2))
+    :effect (and (AtConf ?q2) (not (AtConf ?q1))))
+  (:action pick :parameters (?b ?p ?q)
+    :precondition (and (AtPose ?b ?p) (HandEmpty) (Kin ?b ?p ?q) (AtConf ?q))
+    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?r ?q)
+    :precondition (and (Holding ?b) (Contained ?b ?p ?r) (Kin ?b ?p ?q) (AtConf ?q)
+                       (not (UnsafePose ?b ?p)))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b)))))"""
+
+KINEMATIC_STREAMS = """(define (stream toy-kin)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream inverse-kinematics :inputs (?b ?p) :domain (Pose ?b ?p)
+    :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?p ?q)))
+  (:stream test-motion :inputs (?q1 ?q2) :domain (and (Conf ?q1) (Conf ?q2))
+    :certified (Motion ?q1 ?q2))
+  (:stream test-cfree :inputs (?b ?p ?b2 ?p2) :domain (and (Pose ?b ?p) (Pose ?b2 ?p2))
+    :certified (CFree ?b ?p ?b2 ?p2)))"""
+
+
+def kinematic_problem(n: int = 2, seed: int = 0) -> PDDLProblem:
+    """The toy line with a robot configuration: pick and place need the arm at the block's IK
+    configuration, reached by ``move`` actions, so the blocked goal needs an 8-step plan (move,
+    pick the blocker, move, place it, move, pick red, move, place). COAST's prefix blocks meet
+    the same failure again under every variant of the moves (issue #19): the problem of that
+    kind its loop has to solve."""
+    made = parts(n, seed)
+    stream_map = {"sample-pose": from_gen_fn(made.sample_pose),
+                  "test-cfree": from_test(made.cfree),
+                  "inverse-kinematics": from_fn(lambda b, p: (round(p + 0.5, 3),)),
+                  "test-motion": from_test(lambda q1, q2: True)}
+    init = list(made.init) + [("Conf", 0.0), ("AtConf", 0.0)]
+    return PDDLProblem(KINEMATIC_DOMAIN, made.constant_map, KINEMATIC_STREAMS, stream_map,
+                       init, made.goal)
 
 
 #: The benchmark set: 30 problems sorted by size, 2..7 blocks with 5 seeds each.
