@@ -427,7 +427,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             t0 = time.perf_counter()
             longest = max(longest, len(plan))
             TRACE.info("set of %d block(s), plan %d: %s", len(blocks), stats["planner_calls"],
-                     plan_text([(a.name, a.args) for a in plan]))
+                       plan_text([(a.name, a.args) for a in plan]))
             sampled = samplers.time_s
             with clock.phase("refinement"):
                 attempt = refine_plan(loaded, base, facts, plan, samplers, attempts,
@@ -438,8 +438,8 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             if attempt.failure is None:
                 return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
             failures.append(attempt.failure)
-            TRACE.info("refinement failure %d: %s at step %d; blocked that prefix", len(failures),
-                     attempt.failure.reason, attempt.failure.step)
+            TRACE.info("refinement failure %d: %s at step %d; blocked that prefix",
+                       len(failures), attempt.failure.reason, attempt.failure.step)
             if len(failures) >= max_failures:
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             stats["constraints_learned"] += 1

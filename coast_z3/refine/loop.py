@@ -366,15 +366,23 @@ def _check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
                            f"facts: {check.message}")
 
 
-def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
-               result: StreamResult, states: list[set[Atom]]) -> int:
+def _relying_step(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
+                  result: StreamResult, states: list[set[Atom]]) -> int | None:
     """The first step whose precondition relies on a fact the result certifies (directly,
-    or through a derived predicate in the state there)."""
+    or through a derived predicate in the state there); None when only the goal does."""
     certified = set(result.certified)
     for step, (name, args) in enumerate(plan):
         if certified.intersection(relied_atoms(loaded.domain, name, args, states[step])):
             return step
-    return max(0, len(plan) - 1)  # only the goal relies on it: the step that ends the plan
+    return None
+
+
+def _first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
+               result: StreamResult, states: list[set[Atom]]) -> int:
+    """:func:`_relying_step`, or the step that ends the plan when only the goal relies on
+    the result."""
+    step = _relying_step(loaded, plan, result, states)
+    return max(0, len(plan) - 1) if step is None else step
 
 
 @dataclass(frozen=True, slots=True)
@@ -390,6 +398,7 @@ class PlanRefinement:
     failed: StreamResult | None = None
     cost: float | None = None
     retryable: bool = False  # more samples could still change the outcome
+    goal_only: bool = False  # only the goal, no step's precondition, relies on ``failed``
 
 
 def _cost_amounts(action) -> list:
@@ -481,7 +490,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
         refined = [Action(name, real(args)) for name, args in plan]
         return PlanRefinement(plan, ordered, refined, preimage,
                               cost=plan_cost(loaded, refined))
-    step = _first_use(loaded, plan, failed, states)
+    relying = _relying_step(loaded, plan, failed, states)
+    step = max(0, len(plan) - 1) if relying is None else relying
     state = task.initial_state()
     for action in actions[:step]:
         state = task.apply(action, state)
@@ -501,7 +511,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
     retryable = any(not r.stream.fluents and r.stream.outputs and samplers.key(
         r.stream.name, tuple(bindings.get(x, x) for x in r.inputs), None)
         not in samplers.enumerated for r in involved)
-    return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable)
+    return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable,
+                          goal_only=relying is None)
 
 
 def relevant_state(failed: StreamResult, state: frozenset[Atom]) -> frozenset[Atom]:
@@ -516,16 +527,6 @@ def relevant_state(failed: StreamResult, state: frozenset[Atom]) -> frozenset[At
     inputs = set(failed.inputs)
     fluents = set(failed.stream.fluents)
     return frozenset(a for a in state if a.predicate in fluents or inputs.intersection(a.args))
-
-
-def _goal_only(loaded: LoadedProblem, plan, failed: StreamResult | None,
-               states: list[set[Atom]]) -> bool:
-    """Whether only the goal, no step's precondition, relies on what ``failed`` certifies."""
-    if failed is None:
-        return False
-    certified = set(failed.certified)
-    return not any(certified.intersection(relied_atoms(loaded.domain, name, args, states[i]))
-                   for i, (name, args) in enumerate(plan))
 
 
 def _known_false(loaded: LoadedProblem, failed: StreamResult | None, samplers: _Samplers
@@ -677,10 +678,8 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                 return finish(None, "failure-limit", f"{len(failures)} refinement failures")
             with clock.phase("learning"):
                 false = _known_false(loaded, attempt.failed, samplers)
-                goal_only = (not false and plan and attempt.retryable
-                             and goal_retries.get(tuple(plan), 0) < 3
-                             and _goal_only(loaded, plan, attempt.failed,
-                                            _states(task, planned.plan)))
+                goal_only = (not false and plan and attempt.retryable and attempt.goal_only
+                             and goal_retries.get(tuple(plan), 0) < 3)
             if false:  # a test said no on real values: drop the fact, not an action
                 known_false |= false
                 LOG.info("known false on real values: %s", ", ".join(map(str, sorted(
