@@ -406,10 +406,13 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
                                         stats={"method": method, "planner": args.planner}),
                   f"no plan: VLM call failed: {error}")
             return EXIT_NOT_SOLVED
+        names = _value_names(bundled.problem(index).constant_map)  # the VLM built its own
     else:
         from .refine.solve import solve
 
-        solution = solve(bundled.problem(index), method=args.method, planner=args.planner,
+        problem = bundled.problem(index)  # once: a Shelf problem builds a PyBullet world
+        names = _value_names(problem.constant_map)
+        solution = solve(problem, method=args.method, planner=args.planner,
                          constraints=args.constraints, max_time=args.time_limit or 600.0,
                          seed=args.seed, feedback_size=args.feedback_size,
                          coast_encoding=args.coast_encoding or "timesteps")
@@ -437,7 +440,6 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
               f"no plan ({status}): {s.get('reason', '')}")
         return EXIT_NOT_SOLVED
     steps = [[a.name, *(_readable(v) for v in a.args)] for a in solution.plan]
-    names = _value_names(bundled.problem(index).constant_map)
     lines = [_step_text(a, names) for a in solution.plan]
     lines.append(f"; {len(steps)} step(s), {stats['refinement_failures']} refinement "
                  f"failure(s), {total:.2f} s ({args.method}, {stats['planner']}); "
