@@ -415,7 +415,7 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
         solution = solve(problem, method=args.method, planner=args.planner,
                          constraints=args.constraints, max_time=args.time_limit or 600.0,
                          seed=args.seed, feedback_size=args.feedback_size,
-                         coast_encoding=args.coast_encoding or "timesteps")
+                         coast_encoding=args.coast_encoding)
     total = time.perf_counter() - start
     s = solution.stats
     stats = {"refinement_failures": s.get("refinement_failures", 0),
@@ -721,8 +721,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="incremental", choices=METHODS)
     p.add_argument("--feedback-size", type=int, default=5, metavar="K",
                    help="viz-coast: refinement failures cached before the VLM revises")
-    p.add_argument("--coast-encoding", default=None, choices=("timesteps", "flags"),
-                   help="coast: COAST's timestep objects (default) or our prefix flags")
+    p.add_argument("--coast-encoding", default=None, choices=("timesteps", "flags", "relevant"),
+                   help="COAST's blocks: its timestep objects (the default of coast+fd and "
+                        "coast+z3), our prefix flags, or flags counting only the steps that "
+                        "can touch the failure (the default of coast)")
     p.add_argument("--execute", action="store_true",
                    help="replay the plan's trajectories with physics (simulated domains); "
                         "stats.execution says whether it did what it planned")

@@ -263,7 +263,9 @@ def test_solve_with_coast_reports_the_backend(capsys):
     payload = _json(capsys)
     assert payload["stats"]["method"] == "coast" and payload["stats"]["planner"] == "pysat"
     assert payload["stats"]["refinement_failures"] >= 1 and set(payload["stats"]) >= SOLVE_STATS
-    assert payload["stats"]["coast_encoding"] == "timesteps"  # COAST's own, by default
+    assert payload["stats"]["coast_encoding"] == "relevant"  # coast's default
+    assert main(["solve", "--problem", "2", "--method", "coast+fd", "--json"]) == 0
+    assert _json(capsys)["stats"]["coast_encoding"] == "timesteps"  # the paper's baseline
     assert main(["solve", "--problem", "2", "--method", "coast+z3", "--coast-encoding", "flags",
                  "--json"]) == 0
     assert _json(capsys)["stats"]["coast_encoding"] == "flags"

@@ -300,3 +300,82 @@ def test_a_planner_error_ends_coast_at_once(monkeypatch):
     result = coast.refine_coast(load(toy.benchmark_problem(0)), "z3", max_time=30)
     assert result.status == "error" and "the solver crashed" in result.reason
     assert Broken.calls == 1 and "timestep_growths" not in result.stats
+
+
+def test_a_function_streams_output_serves_a_later_plan():
+    """An instance with nothing more to give (inverse kinematics: one output) offers that
+    output again when a later stream plan needs it. Before, COAST's binding queue asked it
+    for its second output, found none and reported a refinement failure of inverse
+    kinematics: the kinematic toy's right plan failed that way."""
+    from coast_z3.domains import toy
+    from coast_z3.refine.loop import _Samplers, refine_plan
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.kinematic_problem(2, 0))
+    problem, facts = optimistic_problem(loaded)
+    task = ground(loaded.domain, problem)
+    by_text = {f"({a.name} {' '.join(a.args)})": a for a in task.actions}
+    plan = [by_text[s] for s in ("(move v2 #q5)", "(pick b1 v1 #q5)", "(move #q5 #q8)",
+                                 "(place b1 #p2 table #q8)", "(move #q8 #q6)",
+                                 "(pick red v0 #q6)", "(move #q6 #q9)",
+                                 "(place red #p3 goal #q9)")]
+    samplers, choice = _Samplers(loaded, attempts=10), {}
+    for _ in range(3):  # the same plan again (COAST re-enqueues its sets)
+        attempt = refine_plan(loaded, task, facts, plan, samplers, 10, budget_s=0.01,
+                              choice=choice, binding_queue=True)
+        assert attempt.failure is None, attempt.failure.reason
+
+
+def _kinematic_rewrite(encoding: str, relevance):
+    from coast_z3.domains import toy
+    from coast_z3.refine.coast import Relevance
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.kinematic_problem(2, 0))
+    problem, _ = optimistic_problem(loaded)
+    base = ground(loaded.domain, problem)
+    by_text = {f"({a.name} {' '.join(a.args)})": a for a in base.actions}
+
+    def steps(text):
+        return tuple((by_text[s].name, by_text[s].args) for s in text)
+
+    # the first plan of the kinematic toy: red straight into the occupied goal region
+    first = ["(move v2 #q6)", "(pick red v0 #q6)", "(move #q6 #q9)",
+             "(place red #p3 goal #q9)"]
+    block = (steps(first), 3)
+    if relevance:
+        block += (Relevance(frozenset({"red", "#p3", "b1", "v1"})),)
+    task = ground(*coast_rewrite(loaded.domain, problem, [block], encoding=encoding))
+    return task, steps
+
+
+@pytest.mark.parametrize("encoding", ["flags", "relevant"])
+def test_relevant_blocks_are_not_evaded_by_a_move_in_between(encoding):
+    """A refinement failure of placing red where b1 stands cannot depend on the arm's moves:
+    the ``relevant`` block still holds after one more move (COAST's exact prefix does not, so
+    its loop met the same failure under every variant of the moves: issue #19), and it does
+    not hold once b1 was moved, which is what the right plan does."""
+    task, steps = _kinematic_rewrite(encoding, relevance=encoding == "relevant")
+    detour = steps(["(move v2 #q6)", "(pick red v0 #q6)", "(move #q6 #q9)",
+                    "(move #q9 #q6)", "(move #q6 #q9)", "(place red #p3 goal #q9)"])
+    assert _applicable_sequence(task, detour) == (encoding == "flags")
+    blocker_first = steps(["(move v2 #q5)", "(pick b1 v1 #q5)", "(move #q5 #q8)",
+                           "(place b1 #p2 table #q8)", "(move #q8 #q6)", "(pick red v0 #q6)",
+                           "(move #q6 #q9)", "(place red #p3 goal #q9)"])
+    assert _applicable_sequence(task, blocker_first)
+
+
+def test_coast_solves_the_kinematic_toy_well_inside_the_limit():
+    """Issue #19: with move actions between pick and place, COAST's exact prefix blocks never
+    converged (60 s timeouts after a million stream calls); ``coast``'s default encoding
+    (relevant) solves it in a handful of failures and planner calls."""
+    import coast_z3
+    from coast_z3.domains import toy
+
+    solution = coast_z3.solve(toy.kinematic_problem(2, 0), method="coast", planner="pysat",
+                              max_time=60)
+    assert solution.plan is not None, solution.stats["reason"]
+    assert solution.stats["coast_encoding"] == "relevant"
+    assert solution.stats["refinement_failures"] <= 8
+    assert solution.stats["stream_calls"] < 100_000
+    assert [a.name for a in solution.plan].count("place") == 2

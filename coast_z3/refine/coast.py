@@ -43,7 +43,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ..constraints.to_pddl import move_to_constants
@@ -60,7 +60,10 @@ from ..pddl.model import (
     Effect,
     Equal,
     Exists,
+    ForAllEffect,
+    IncreaseCost,
     Not,
+    Or,
     Predicate,
     Problem,
     TypedName,
@@ -83,11 +86,25 @@ from .phases import PhaseClock
 LOG, FAIL = "coast-log-", "coast-fail-"
 AT, NEXT, TIMESTEP = "coast-at", "coast-next", "coast-t"
 T1, T2 = "?coast-t1", "?coast-t2"
-ENCODINGS = ("timesteps", "flags")
+ENCODINGS = ("timesteps", "flags", "relevant")
 #: timesteps a constraint set starts with at least (COAST's domain files have 25)
 MIN_TIMESTEPS = 16
 Step = tuple[str, tuple[str, ...]]
-Block = tuple[tuple[Step, ...], int]
+
+
+@dataclass(frozen=True, slots=True)
+class Relevance:
+    """What a refinement failure can depend on: the failed stream instance's inputs (its
+    collision partner's pose, the configuration it starts from) and, for a fluent stream, the
+    predicates of the facts it was given. An action whose effects mention none of them
+    cannot have caused the failure, nor cured it (see the ``relevant`` encoding)."""
+
+    objects: frozenset[str]
+    predicates: frozenset[str] = frozenset()
+
+
+#: (the failed plan, the failed step) or, for the ``relevant`` encoding, with its Relevance
+Block = tuple[tuple[Step, ...], int] | tuple[tuple[Step, ...], int, Relevance]
 
 
 def _is_optimistic(name: str) -> bool:
@@ -107,7 +124,9 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
     ``encoding="timesteps"`` is COAST's own mechanism (timestep objects, ``log``/``fail``
     predicates, conditional effects; plans have ``timesteps`` actions at most: every action
     takes two more arguments, the timesteps it goes from and to). ``"flags"`` is ours:
-    0-ary prefix flags, no bound on the plan length and no timestep arguments."""
+    0-ary prefix flags, no bound on the plan length and no timestep arguments.
+    ``"relevant"`` is the flags encoding whose prefixes count only the steps that can touch
+    the failure (blocks carry their :class:`Relevance`; see the module docstring)."""
     if encoding == "timesteps":
         needed = _steps_needed(blocks)
         if timesteps is None:
@@ -116,14 +135,14 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
             raise ValueError(f"{timesteps} timestep(s) cannot hold a block at step "
                              f"{needed - 1}")
         return _rewrite_timesteps(domain, problem, blocks, wildcard, timesteps)
-    if encoding == "flags":
+    if encoding in ("flags", "relevant"):
         return _rewrite_flags(domain, problem, blocks, wildcard)
     raise ValueError(f"unknown COAST encoding {encoding!r}; choose from {', '.join(ENCODINGS)}")
 
 
 def _steps_needed(blocks: list[Block] | tuple[Block, ...]) -> int:
     """Timesteps a set of blocks needs at least: each names the step after its failed one."""
-    return max((k + 1 for _, k in blocks), default=1)
+    return max((block[1] + 1 for block in blocks), default=1)
 
 
 def _schema(domain: Domain, name: str) -> Action:
@@ -190,7 +209,8 @@ def _rewrite_timesteps(domain: Domain, problem: Problem, blocks: list[Block], wi
         quantified = True
         return Exists(tuple(free), atom)
 
-    for plan, k in blocks:
+    for block in blocks:
+        plan, k = block[0], block[1]
         name, args = plan[k]
         blocked = _schema(domain, name)
         mask = tuple(not wildcard(a) for a in args)
@@ -245,12 +265,16 @@ def strip_timesteps(args: tuple[str, ...]) -> tuple[str, ...]:
 
 def _rewrite_flags(domain: Domain, problem: Problem, blocks: list[Block],
                    wildcard) -> tuple[Domain, Problem]:
-    """Our prefix-flag encoding (see the module docstring and docs/architecture.md)."""
+    """Our prefix-flag encoding (see the module docstring and docs/architecture.md). A block
+    with a :class:`Relevance` counts only the steps that can touch its failure: the others
+    neither advance its prefix nor clear it."""
     predicates = list(domain.predicates)
     extra_pre: dict[str, list[Condition]] = {a.name: [] for a in domain.actions}
     # per action schema: (condition, flag) pairs that advance a block's prefix
     advance: dict[str, list[tuple[Condition, Atom]]] = {a.name: [] for a in domain.actions}
-    flags: list[Atom] = []
+    # per block: its flags, and per action schema the condition under which it clears them
+    # (None: never; Truth-like True: always)
+    cleared: list[tuple[list[Atom], dict[str, Condition | bool]]] = []
     init = list(problem.init)
     named: set[str] = set()
 
@@ -260,35 +284,53 @@ def _rewrite_flags(domain: Domain, problem: Problem, blocks: list[Block],
         named.update(a for a in args if not wildcard(a))
         return [Equal(p.name, a) for p, a in zip(action.parameters, args) if not wildcard(a)]
 
-    for j, (plan, k) in enumerate(blocks):
-        # prefix flags: coast-log-j-i holds while the plan so far is exactly a_0 .. a_{i-1};
-        # the last one is the fail atom over a_k's matched arguments, so that the blocked
-        # action's precondition is one negative literal: a (not (and flag (= ..) ..)) there
-        # is a disjunction to Fast Downward, which splits the action once per disjunct and
-        # per block (3^7 copies after 7 blocks: 200k unary operators, 7 s per call)
+    for j, block in enumerate(blocks):
+        plan, k = block[0], block[1]
+        relevance = block[2] if len(block) > 2 else None
+        # the steps before the failed one that the block's prefix is made of: all of them
+        # (COAST's exact prefix) or those that can touch the failure
+        steps = [i for i in range(k)
+                 if relevance is None or _touches(domain, plan[i], relevance)]
+        # prefix flags: coast-log-j-m holds while the (counted) plan so far is exactly the
+        # first m prefix steps; the last one is the fail atom over a_k's matched arguments,
+        # so that the blocked action's precondition is one negative literal: a (not (and
+        # flag (= ..) ..)) there is a disjunction to Fast Downward, which splits the action
+        # once per disjunct and per block (3^7 copies after 7 blocks: 200k unary operators,
+        # 7 s per call)
         name, args = plan[k]
         blocked = _schema(domain, name)
         kept = [(p, a) for p, a in zip(blocked.parameters, args) if not wildcard(a)]
         named.update(a for _, a in kept)
         fail = Predicate(f"{FAIL}{j}", tuple(TypedName(f"?x{n}") for n in range(len(kept))))
         fail_atom = Atom(fail.name, tuple(a for _, a in kept))
-        prefix = [Atom(f"{LOG}{j}-{i}", ()) for i in range(k)] + [fail_atom]
+        prefix = [Atom(f"{LOG}{j}-{m}", ()) for m in range(len(steps))] + [fail_atom]
         predicates += [Predicate(flag.predicate, ()) for flag in prefix[:-1]] + [fail]
-        flags += prefix
         init.append(prefix[0])
-        for i in range(k):
-            condition = And((prefix[i], *matches(plan[i])))
-            advance[plan[i][0]].append((condition, prefix[i + 1]))
+        for m, i in enumerate(steps):
+            condition = And((prefix[m], *matches(plan[i])))
+            advance[plan[i][0]].append((condition, prefix[m + 1]))
         extra_pre[name].append(Not(Atom(fail.name, tuple(p.name for p, _ in kept))))
+        if relevance is None:
+            cleared.append((prefix, {a.name: True for a in domain.actions}))
+        else:
+            named.update(relevance.objects)
+            cleared.append((prefix, {a.name: _touch_condition(a, relevance)
+                                     for a in domain.actions}))
     actions = []
     for action in domain.actions:
         effects = [action.effect]
         advanced = {flag: condition for condition, flag in advance[action.name]}
-        # every action clears every prefix flag and sets the ones it advances: an add wins
-        # over a delete of the same atom (PDDL; our grounder, the SAT encodings and Fast
-        # Downward all agree). Writing the delete as (when (not cond) ...) instead made Fast
-        # Downward's translator split the negated conjunctions: 7 s per call on the toy.
-        effects += [Delete(flag) for flag in flags]
+        # an action clears the prefix flags of every block it counts for and sets the ones
+        # it advances: an add wins over a delete of the same atom (PDDL; our grounder, the
+        # SAT encodings and Fast Downward all agree). Writing the delete as (when (not cond)
+        # ...) instead made Fast Downward's translator split the negated conjunctions: 7 s
+        # per call on the toy.
+        for flags, when in cleared:
+            condition = when[action.name]
+            if condition is True:
+                effects += [Delete(flag) for flag in flags]
+            elif condition is not False:
+                effects.append(When(condition, AndEffect(tuple(Delete(f) for f in flags))))
         effects += [When(condition, Add(flag)) for flag, condition in advanced.items()]
         precondition = action.precondition
         if extra_pre[action.name]:
@@ -297,14 +339,76 @@ def _rewrite_flags(domain: Domain, problem: Problem, blocks: list[Block],
                                effect=AndEffect(tuple(effects))))
     requirements = tuple(dict.fromkeys(domain.requirements + (
         ":negative-preconditions", ":conditional-effects", ":equality")))
+    if any(isinstance(when, Or) for _, by_action in cleared for when in by_action.values()):
+        requirements = tuple(dict.fromkeys(requirements + (":disjunctive-preconditions",)))
     new_domain = replace(domain, requirements=requirements, predicates=tuple(predicates),
                          actions=tuple(actions))
     return move_to_constants(new_domain, replace(problem, init=tuple(init)), named)
 
 
-def _block(failure: RefinementFailure) -> Block:
-    """The prefix block a refinement failure teaches: the plan and the step that failed."""
-    return (tuple(failure.plan), failure.step)
+def _effect_atoms(effect: Effect, bound: frozenset[str] = frozenset()
+                  ) -> list[tuple[Atom, frozenset[str]]]:
+    """The atoms ``effect`` adds or deletes, each with the variables bound inside it (a
+    ``forall``'s): those can be any object."""
+    if isinstance(effect, (Add, Delete)):
+        return [(effect.atom, bound)]
+    if isinstance(effect, When):
+        return _effect_atoms(effect.effect, bound)
+    if isinstance(effect, ForAllEffect):
+        return _effect_atoms(effect.effect, bound | {v.name for v in effect.variables})
+    if isinstance(effect, AndEffect):
+        return [pair for e in effect.effects for pair in _effect_atoms(e, bound)]
+    assert isinstance(effect, IncreaseCost)
+    return []
+
+
+def _touch_condition(action: Action, relevance: Relevance) -> Condition | bool:
+    """When an instance of ``action`` can touch a failure of that ``relevance``: it adds or
+    deletes a fact over one of its predicates or mentioning one of its objects. ``True``
+    (always), ``False`` (never) or a disjunction of parameter equalities."""
+    equalities: dict[tuple[str, str], Equal] = {}
+    for atom, bound in _effect_atoms(action.effect):
+        if atom.predicate in relevance.predicates:
+            return True
+        for arg in atom.args:
+            if arg in bound:
+                return True  # any object: it may be one of them
+            if arg.startswith("?"):
+                for obj in sorted(relevance.objects):
+                    equalities.setdefault((arg, obj), Equal(arg, obj))
+            elif arg in relevance.objects:
+                return True
+    if not equalities:
+        return False
+    values = tuple(equalities.values())
+    return values[0] if len(values) == 1 else Or(values)
+
+
+def _touches(domain: Domain, step: Step, relevance: Relevance) -> bool:
+    """Whether the plan step ``step`` can touch a failure of that ``relevance``."""
+    action = _schema(domain, step[0])
+    binding = dict(zip((p.name for p in action.parameters), step[1]))
+    for atom, bound in _effect_atoms(action.effect):
+        if atom.predicate in relevance.predicates:
+            return True
+        for arg in atom.args:
+            if arg in bound or binding.get(arg, arg) in relevance.objects:
+                return True
+    return False
+
+
+def _block(failure: RefinementFailure, loaded: LoadedProblem | None = None,
+           encoding: str = "timesteps") -> Block:
+    """The prefix block a refinement failure teaches: the plan and the step that failed (and,
+    for the ``relevant`` encoding, what the failure can depend on)."""
+    if encoding != "relevant":
+        return (tuple(failure.plan), failure.step)
+    fluents: frozenset[str] = frozenset()
+    if loaded is not None:
+        stream = next((s for s in loaded.streams.streams if s.name == failure.stream), None)
+        fluents = frozenset(stream.fluents) if stream is not None else frozenset()
+    return (tuple(failure.plan), failure.step,
+            Relevance(frozenset(failure.objects), fluents))
 
 
 def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float = 60.0,
@@ -445,7 +549,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
             stats["constraints_learned"] += 1
             with clock.phase("learning"):
                 push(blocks)  # the same set again later: other samples may work
-                new = _block(attempt.failure)
+                new = _block(attempt.failure, loaded, encoding)
                 if new not in blocks:
                     push(blocks + (new,))
         return finish(None, "unsolvable", "every constraint set in COAST's queue is "

@@ -61,6 +61,9 @@ class RefinementFailure:
     # the part of ``state`` the failed instance depends on (see :func:`relevant_state`):
     # what the learned state-action block is conditioned on
     relevant: frozenset[Atom] = frozenset()
+    # the failed instance's inputs as objects of the task (optimistic ones by their names):
+    # what COAST's ``relevant`` prefix blocks count the plan's steps by
+    objects: tuple[str, ...] = ()
 
 
 @dataclass
@@ -308,6 +311,11 @@ def _bind_queue(loaded: LoadedProblem, plan, states, ordered: list[StreamResult]
         draw = next_index.get(key, 0) if result.stream.outputs else 0
         next_index[key] = draw + 1
         outputs = samplers.first(result.stream.name, inputs, fluents, draw)
+        known = samplers.outputs.get(key, ())
+        if outputs is None and key in samplers.enumerated and known:
+            # an instance with nothing more to give (a function stream after its one
+            # output) offers what it gave again: a later plan that needs it is not a failure
+            outputs = known[draw % len(known)]
         if outputs is not None and len(outputs) == len(result.outputs):
             grown = dict(bindings)
             for name, value in zip(result.outputs, outputs):
@@ -504,7 +512,7 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: _Samplers
         step, plan[step] if plan else ("", ()), symbolic,
         f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan),
         tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())),
-        relevant_state(failed, symbolic))
+        relevant_state(failed, symbolic), tuple(failed.inputs))
     # the failed instance and those that made its inputs: can any of them still sample?
     producers = {o: r for r in ordered for o in r.outputs}
     involved = [failed] + [producers[x] for x in failed.inputs if x in producers]

@@ -66,7 +66,7 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
           constraints: str | os.PathLike | ConstraintSet | PlanConstraints | None = None,
           max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
           feedback_size: int = 5, revise: Any = None, feedback: Any = None,
-          coast_encoding: str = "timesteps", algorithm: str | None = None,
+          coast_encoding: str | None = None, algorithm: str | None = None,
           stream_errors: str = "raise", **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
 
@@ -78,9 +78,12 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     ``relax`` and ``repair``, e.g. :class:`coast_z3.vlm.VisualReasoner`) or a bare ``revise``
     hook; ``feedback_size`` is the paper's K.
 
-    ``coast_encoding`` (method ``coast`` only): ``timesteps``, COAST's own auxiliary PDDL
-    (timestep objects, log and fail predicates), or ``flags``, our prefix flags (no bound on
-    the plan length; see docs/architecture.md).
+    ``coast_encoding`` (the COAST methods only): ``timesteps``, COAST's own auxiliary PDDL
+    (timestep objects, log and fail predicates; the default of the paper's baselines
+    ``coast+fd`` and ``coast+z3``), ``flags``, our prefix flags (no bound on the plan length),
+    or ``relevant`` (the default of ``coast``): flags whose prefixes count only the steps that
+    can touch the failure, so that a ``move`` slipped in between does not evade a block (see
+    docs/architecture.md).
 
     ``algorithm`` (PDDLStream's name) picks the method when ``method`` is not given
     (``ALGORITHM_METHODS``). ``constraints`` may be PDDLStream's :class:`PlanConstraints`:
@@ -103,6 +106,7 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     plan_constraints = None
     if isinstance(constraints, PlanConstraints):
         plan_constraints, constraints = constraints, None
+    baseline = method in COMBINATIONS  # the paper's COAST: COAST's own encoding by default
     if method in COMBINATIONS:
         fixed = COMBINATIONS[method][1]
         if planner not in (None, "auto", fixed):  # never drop a choice silently
@@ -135,8 +139,10 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
             rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     if method != "viz-coast" and (feedback is not None or revise is not None):
         raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
-    if method != "coast" and coast_encoding != "timesteps":
+    if method != "coast" and coast_encoding is not None:
         raise ValueError(f"coast_encoding= belongs to method='coast', not {method!r}")
+    if coast_encoding is None:
+        coast_encoding = "timesteps" if baseline else "relevant"
     skeleton_run = None
     if plan_constraints is not None:
         stats["plan_constraints"] = {"skeletons": None if plan_constraints.skeletons is None

@@ -175,9 +175,9 @@ KINEMATIC_STREAMS = """(define (stream toy-kin)
 def kinematic_problem(n: int = 2, seed: int = 0) -> PDDLProblem:
     """The toy line with a robot configuration: pick and place need the arm at the block's IK
     configuration, reached by ``move`` actions, so the blocked goal needs an 8-step plan (move,
-    pick the blocker, move, place it, move, pick red, move, place). COAST's prefix blocks meet
-    the same failure again under every variant of the moves (issue #19): the problem of that
-    kind its loop has to solve."""
+    pick the blocker, move, place it, move, pick red, move, place). COAST's exact prefix blocks meet
+    the same failure again under every variant of the moves (issue #19); ``coast``'s default
+    ``relevant`` blocks ignore the moves and solve it (tests/test_coast.py)."""
     made = parts(n, seed)
     stream_map = {"sample-pose": from_gen_fn(made.sample_pose),
                   "test-cfree": from_test(made.cfree),
