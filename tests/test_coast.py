@@ -140,7 +140,8 @@ def test_coast_solves_the_toy_with_both_planners_and_learns_blocks():
 
 def test_binding_queue_finds_bindings_and_reports_the_deepest_failure():
     from coast_z3.domains import toy
-    from coast_z3.refine.loop import _Samplers, refine_plan
+    from coast_z3.refine.refinement import refine_plan
+    from coast_z3.refine.sampling import Samplers
     from coast_z3.refine.skeleton import ground_skeleton, parse_skeleton
     from coast_z3.streams.problem import load, optimistic_problem
 
@@ -151,7 +152,7 @@ def test_binding_queue_finds_bindings_and_reports_the_deepest_failure():
     def plan_of(text):
         return ground_skeleton(task, parse_skeleton(text, loaded.domain)).actions
 
-    samplers = _Samplers(loaded, attempts=10)
+    samplers = Samplers(loaded, attempts=10)
     blocked = plan_of("(pick red v0)\n(place red ? goal)")
     attempt = refine_plan(loaded, task, facts, blocked, samplers, 10, budget_s=0.05,
                           choice={}, binding_queue=True)

@@ -18,7 +18,7 @@ import pytest
 
 from coast_z3 import solve
 from coast_z3.domains import toy
-from coast_z3.refine.loop import relevant_state
+from coast_z3.refine.refinement import relevant_state
 
 CHILD = r"""
 import json, sys, tempfile, os

@@ -294,7 +294,7 @@ def test_stream_plan_priority_respects_dependencies_and_puts_fluent_streams_last
     from coast_z3.domains import toy
     from coast_z3.pddl.ground import ground
     from coast_z3.planners import create_planner
-    from coast_z3.refine.loop import _states
+    from coast_z3.refine.replay import plan_states
     from coast_z3.streams.optimistic import stream_plan
     from coast_z3.streams.problem import optimistic_problem
 
@@ -303,7 +303,7 @@ def test_stream_plan_priority_respects_dependencies_and_puts_fluent_streams_last
     task = ground(loaded.domain, problem)
     planned = create_planner("pysat").solve(task, None)
     plan = [(a.name, a.args) for a in planned.plan]
-    states = _states(task, planned.plan)
+    states = plan_states(task, planned.plan)
     plain = stream_plan(loaded.domain, plan, facts, states)
     tests_first = stream_plan(loaded.domain, plan, facts, states,
                               priority=lambda r: 0 if r.stream.name == "test-cfree" else 1)

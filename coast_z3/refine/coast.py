@@ -69,16 +69,10 @@ from ..pddl.model import (
 from ..planners import create_planner
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .loop import LOG as TRACE
-from .loop import (
-    RefinementFailure,
-    RefinementResult,
-    _Samplers,
-    backend_stats,
-    plan_text,
-    record_solution,
-    refine_plan,
-)
+from .loop import RefinementResult, backend_stats, plan_text, record_solution
 from .phases import PhaseClock
+from .refinement import RefinementFailure, refine_plan
+from .sampling import Samplers
 
 LOG, FAIL = "coast-log-", "coast-fail-"
 AT, NEXT, TIMESTEP = "coast-at", "coast-next", "coast-t"
@@ -328,7 +322,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     deadline = time.monotonic() + max_time
     with clock.phase("instantiation"):
         problem, facts = optimistic_problem(loaded, max_level)
-    samplers = _Samplers(loaded, attempts, fail_fast, deadline=deadline)
+    samplers = Samplers(loaded, attempts, fail_fast, deadline=deadline)
     failures: list[RefinementFailure] = []
     tasks: dict[tuple[Block, ...], Any] = {}  # ground (SAT) or lifted (FD) per set
     horizon: dict[tuple[Block, ...], int] = {}

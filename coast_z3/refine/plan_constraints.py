@@ -21,7 +21,8 @@ from ..pddl.ground import ground
 from ..pddl.task import GroundAction, GroundTask
 from ..streams.language import WILD, PlanConstraints
 from ..streams.problem import LoadedProblem, optimistic_problem
-from .loop import PlanRefinement, _Samplers, refine_plan
+from .refinement import PlanRefinement, refine_plan
+from .sampling import Samplers
 
 #: one skeleton argument: ("object", name), ("param", "?x") or ("wild", None)
 Arg = tuple[str, Any]
@@ -97,7 +98,7 @@ def try_skeletons(loaded: LoadedProblem, constraints: PlanConstraints, *, max_ti
     deadline = time.monotonic() + max_time
     problem, facts = optimistic_problem(loaded, max_level)
     task = ground(loaded.domain, problem)
-    samplers = _Samplers(loaded, attempts, fail_fast, deadline)
+    samplers = Samplers(loaded, attempts, fail_fast, deadline)
     skeletons = [[(str(name).lower(), _args(loaded, args)) for name, args in skeleton]
                  for skeleton in constraints.skeletons or ()]
     failures, tried, reason = 0, 0, "no skeleton can be ground on the optimistic task"

@@ -21,7 +21,8 @@ from ..pddl.model import Domain
 from ..pddl.task import GroundAction, GroundTask
 from ..streams.language import Action
 from ..streams.problem import LoadedProblem, optimistic_problem
-from .loop import RefinementFailure, _Samplers, refine_plan
+from .refinement import RefinementFailure, refine_plan
+from .sampling import Samplers
 
 WILDCARD = "?"
 
@@ -148,7 +149,7 @@ class SkeletonRefiner:
         self.loaded = loaded
         problem, self.facts = optimistic_problem(loaded, max_level)
         self.task = ground(loaded.domain, problem)
-        self.samplers = _Samplers(loaded, attempts, deadline=deadline)
+        self.samplers = Samplers(loaded, attempts, deadline=deadline)
         self.attempts = attempts
 
     def try_plan(self, text: str, filename: str = "<plan>") -> SkeletonOutcome:

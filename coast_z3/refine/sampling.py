@@ -1,0 +1,274 @@
+"""Sampling a stream plan: the samplers and the two binding strategies.
+
+:class:`Samplers` keeps one generator per stream instance (stream, real inputs, and for a
+fluent stream the facts it was given) across iterations, with the outputs drawn so far and
+per-stream statistics (COAST orders streams by them). A binding strategy binds a stream
+plan's optimistic outputs to real values: :func:`bind` samples in order and retries with an
+input's next sample when a later result fails (the loop of ``incremental`` and
+``viz-coast``); :func:`bind_queue` is COAST's best-first queue over partial bindings within a
+time budget.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from ..errors import StreamFunctionError
+from ..pddl.model import Atom
+from ..streams.generator import WildOutput, get_next
+from ..streams.optimistic import StreamResult, is_rule
+from ..streams.problem import LoadedProblem
+from .replay import first_use
+
+
+class Samplers:
+    """One generator per (stream, real inputs), kept across iterations (no resampling of
+    what already failed or succeeded unless asked for more)."""
+
+    def __init__(self, loaded: LoadedProblem, attempts: int, fail_fast: bool = False,
+                 deadline: float | None = None) -> None:
+        self.loaded = loaded
+        self.attempts = attempts
+        self.fail_fast = fail_fast
+        self.deadline = deadline
+        self.errors: list[dict[str, Any]] = []
+        self.generators: dict[tuple, Iterator] = {}
+        self.enumerated: set[tuple] = set()
+        self.outputs: dict[tuple, list[tuple]] = {}
+        self.calls = 0
+        self.discarded = 0
+        self.time_s = 0.0
+        # per stream: [draws, draws that produced output, seconds]
+        self.per_stream: dict[str, list] = {}
+        self.wild_facts: list[tuple[str, tuple]] = []
+
+    def _unwrap(self, stream: str, output) -> tuple:
+        """An output tuple; a ``WildOutput`` gives its values, and its extra facts are kept
+        (``wild_facts``: true facts about real values, reported with the solution)."""
+        if isinstance(output, WildOutput):
+            self.wild_facts.extend((stream, tuple(fact)) for fact in output.facts)
+            return tuple(output.values)
+        return tuple(output)
+
+    def record(self, stream: str, produced: bool, seconds: float) -> None:
+        entry = self.per_stream.setdefault(stream, [0, 0, 0.0])
+        entry[0] += 1
+        entry[1] += int(produced)
+        entry[2] += seconds
+
+    def expected_cost(self, result: StreamResult) -> tuple[bool, float]:
+        """COAST's stream order: streams that have failed before first, cheapest expected
+        cost (success rate x mean time) first among them; untried streams count as sure."""
+        draws, successes, seconds = self.per_stream.get(result.stream.name, (0, 0, 0.0))
+        if not draws:
+            return (True, 0.0)
+        rate = successes / draws
+        return (rate >= 1.0, rate * seconds / draws)
+
+    def summary(self) -> dict[str, Any]:
+        """What sampling did, for a result's stats (every refinement loop reports this)."""
+        return {"sampling_time_s": self.time_s, "stream_errors": self.errors,
+                "streams": self.report(), "wild_facts": [fact for _, fact in self.wild_facts],
+                "stream_calls": self.calls, "samples_discarded": self.discarded}
+
+    def report(self) -> dict[str, dict[str, float]]:
+        return {name: {"attempts": d, "successes": k, "time_s": round(t, 6)}
+                for name, (d, k, t) in sorted(self.per_stream.items())}
+
+    @staticmethod
+    def key(stream: str, inputs: tuple[str, ...], fluents: frozenset[Atom] | None) -> tuple:
+        return (stream, inputs) if fluents is None else (stream, inputs, fluents)
+
+    def first(self, stream: str, inputs: tuple[str, ...],
+              fluents: frozenset[Atom] | None = None, index: int = 0) -> tuple | None:
+        """Output tuple number ``index`` of the instance, drawing (up to ``attempts`` times)
+        until there is one. Outputs are kept: a pose that collides in one state may be fine
+        in the next. A fluent stream gets ``fluents=``: the state's facts over its declared
+        predicates, as value tuples; each distinct fluent state is its own instance."""
+        if is_rule(stream):
+            return ()  # a :rule's facts follow from its premises: nothing to evaluate
+        key = self.key(stream, inputs, fluents)
+        if len(self.outputs.get(key, ())) > index:
+            return self.outputs[key][index]
+        if key in self.enumerated:
+            return None
+        values = [self.loaded.session.value(x) for x in inputs]
+        start = time.perf_counter()
+        try:
+            generator = self.generators.get(key)
+            if generator is None:
+                fn: Callable = self.loaded.stream_map[stream]
+                if fluents is None:
+                    generator = iter(fn(*values))
+                else:
+                    value = self.loaded.session.value
+                    facts = [(a.predicate, *(value(x) for x in a.args))
+                             for a in sorted(fluents, key=str)]
+                    generator = iter(fn(*values, fluents=facts))
+                self.generators[key] = generator
+            for _ in range(self.attempts):
+                if self.deadline is not None and time.monotonic() > self.deadline:
+                    return None  # a generator that never yields is bounded by the budget
+                self.calls += 1
+                drawn = time.perf_counter()
+                batch, done = get_next(generator)
+                if isinstance(batch, WildOutput):  # a whole step as one WildOutput: its
+                    # values are the step's output tuples (PDDLStream's list-fn shape)
+                    self.wild_facts.extend((stream, tuple(f)) for f in batch.facts)
+                    batch = list(batch.values)
+                self.record(stream, bool(batch), time.perf_counter() - drawn)
+                if batch is None:
+                    batch = []
+                if not isinstance(batch, (list, tuple)):
+                    raise TypeError(f"a stream function must yield lists of output tuples, "
+                                    f"got {type(batch).__name__}")
+                if batch:
+                    self.outputs.setdefault(key, []).extend(self._unwrap(stream, o)
+                                                            for o in batch)
+                    if len(self.outputs[key]) > index:
+                        return self.outputs[key][index]
+                    continue
+                if done:
+                    self.enumerated.add(key)
+                    return None
+            return None
+        except Exception as exc:  # the user's stream code: report it, count a failed sample
+            if self.fail_fast:
+                raise StreamFunctionError(f"stream {stream!r} raised {type(exc).__name__}: "
+                                          f"{exc} on inputs {values!r}") from exc
+            self.errors.append({"stream": stream, "inputs": repr(values),
+                                "error": f"{type(exc).__name__}: {exc}"})
+            self.enumerated.add(key)
+            return None
+        finally:
+            self.time_s += time.perf_counter() - start
+
+
+
+def instance_key(loaded: LoadedProblem, plan, states, result: StreamResult,
+                  bindings: dict[str, str], samplers: Samplers
+                  ) -> tuple[tuple, tuple[str, ...], frozenset[Atom] | None]:
+    """The sampler key of ``result`` under ``bindings``, with what it is made of: the real
+    inputs and, for a fluent stream, the facts over its fluent predicates in the state where
+    it is used (None otherwise)."""
+    inputs = tuple(bindings.get(x, x) for x in result.inputs)
+    fluents = None
+    if result.stream.fluents:
+        at = states[first_use(loaded, plan, result, states)]
+        fluents = frozenset(Atom(a.predicate, tuple(bindings.get(x, x) for x in a.args))
+                            for a in at if a.predicate in result.stream.fluents)
+    return samplers.key(result.stream.name, inputs, fluents), inputs, fluents
+
+
+
+def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
+          samplers: Samplers, resamples: int, budget_s: float | None = None,
+          choice: dict[tuple, int] | None = None
+          ) -> tuple[dict[str, str], StreamResult | None]:
+    """Bind the stream plan's optimistic outputs to real values, in order. When a result
+    fails and one of its inputs was sampled in this pass, the pass is retried with that
+    instance's next output (drawn if needed): a colliding pose is a bad sample here, not yet
+    a reason to block the action. Retries stop after ``resamples`` passes or, with
+    ``budget_s`` (COAST's adaptive sampling), when that many seconds are spent (one pass at
+    least). ``choice`` (which output of each instance to use next) may persist across calls,
+    so a plan refined again continues with new samples. Returns the bindings and the result
+    that failed (None: success)."""
+    choice = {} if choice is None else choice
+    failed: StreamResult | None = None
+    bindings: dict[str, str] = {}
+    cause: tuple[dict[str, str], StreamResult] | None = None  # the first failure: reported
+    began = time.perf_counter()
+    for passes in itertools.count(1):
+        bindings = {}
+        used: dict[str, tuple] = {}  # optimistic output -> the sampler key that bound it
+        failed = None
+        for result in ordered:
+            key, inputs, fluents = instance_key(loaded, plan, states, result, bindings,
+                                                 samplers)
+            outputs = samplers.first(result.stream.name, inputs, fluents,
+                                     choice.get(key, 0) + result.copy)
+            if outputs is None or len(outputs) != len(result.outputs):
+                failed = result
+                break
+            for name, value in zip(result.outputs, outputs):
+                bindings[name] = loaded.session.intern(value)
+                used[name] = key
+        if failed is None:
+            return bindings, None
+        if cause is None:
+            cause = (bindings, failed)
+        producers = [used[x] for x in failed.inputs if x in used]
+        if not producers:
+            break
+        choice[producers[-1]] = choice.get(producers[-1], 0) + 1  # its next sample
+        samplers.discarded += 1
+        if budget_s is None and passes >= max(1, resamples):
+            break
+        if budget_s is not None and time.perf_counter() - began > budget_s:
+            break
+        if samplers.deadline is not None and time.monotonic() > samplers.deadline:
+            break
+    return cause if cause is not None else (bindings, failed)
+
+
+
+def bind_queue(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
+                samplers: Samplers, budget_s: float, next_index: dict[tuple, int]
+                ) -> tuple[dict[str, str], StreamResult | None]:
+    """COAST's binding queue: best-first over partial bindings of the stream plan.
+
+    An entry is (bindings so far, the index of the next result to sample). The entry whose
+    next instance has been sampled least goes first, then the one with fewer results to go,
+    then the newest (COAST's ``PrioritizedBindings``). Popping samples that instance once
+    more (``next_index`` per instance, kept across calls: a plan met again gets new samples);
+    an output is pushed one step further, and the entry goes back for another sample while
+    its instance can still produce. It stops at a complete binding, an empty queue, or when
+    ``budget_s`` is spent once every instance of the plan has been tried. Returns the bindings
+    and, on failure, the deepest result that could not be bound."""
+    if not ordered:
+        return {}, None
+    counter = itertools.count()
+    tries: dict[tuple, int] = {}
+    queue: list[tuple] = []
+    deepest: tuple[int, StreamResult] | None = None
+    began = time.perf_counter()
+
+    def key_of(index: int, bindings: dict[str, str]) -> tuple:
+        return instance_key(loaded, plan, states, ordered[index], bindings, samplers)[0]
+
+    def push(index: int, bindings: dict[str, str]) -> None:
+        key = key_of(index, bindings)
+        heapq.heappush(queue, (tries.get(key, 0), len(ordered) - index, -next(counter),
+                               index, bindings))
+
+    push(0, {})
+    while queue:
+        _, _, _, index, bindings = heapq.heappop(queue)
+        result = ordered[index]
+        key, inputs, fluents = instance_key(loaded, plan, states, result, bindings, samplers)
+        if tries.get(key, 0) and time.perf_counter() - began > budget_s:
+            break  # out of budget, and this instance has had its chance
+        if samplers.deadline is not None and time.monotonic() > samplers.deadline:
+            break
+        tries[key] = tries.get(key, 0) + 1
+        draw = next_index.get(key, 0) if result.stream.outputs else 0
+        next_index[key] = draw + 1
+        outputs = samplers.first(result.stream.name, inputs, fluents, draw)
+        if outputs is not None and len(outputs) == len(result.outputs):
+            grown = dict(bindings)
+            for name, value in zip(result.outputs, outputs):
+                grown[name] = loaded.session.intern(value)
+            if index + 1 == len(ordered):
+                return grown, None
+            push(index + 1, grown)
+        elif deepest is None or index >= deepest[0]:
+            deepest = (index, result)
+            samplers.discarded += 1
+        if result.stream.outputs and key not in samplers.enumerated:
+            push(index, bindings)  # this instance may still give something else
+    failed = deepest[1] if deepest is not None else ordered[0]
+    return {}, failed
