@@ -385,6 +385,10 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
                            "scripted|replay")
     if args.coast_encoding is not None and not args.method.startswith("coast"):
         raise CoastZ3Error(f"--coast-encoding is for the coast methods, not {args.method}")
+    from .refine.defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_TIME_S
+
+    max_time = args.time_limit or DEFAULT_MAX_TIME_S
+    feedback_size = DEFAULT_FEEDBACK_SIZE if args.feedback_size is None else args.feedback_size
     start = time.perf_counter()
     if provider is not None or args.method in ("no-feedback", "vlm-only"):
         from .vlm.base import ProviderError
@@ -397,8 +401,8 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
         try:
             solution = solve_with_vlm(args.domain, index, method, provider, config,
                                       planner=args.planner, constraints_file=args.constraints,
-                                      seed=args.seed, max_time=args.time_limit or 600.0,
-                                      feedback_size=args.feedback_size,
+                                      seed=args.seed, max_time=max_time,
+                                      feedback_size=feedback_size,
                                       transcript=args.transcript)
         except ProviderError as error:
             total = time.perf_counter() - start
@@ -413,8 +417,8 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
         problem = bundled.problem(index)  # once: a Shelf problem builds a PyBullet world
         names = _value_names(problem.constant_map)
         solution = solve(problem, method=args.method, planner=args.planner,
-                         constraints=args.constraints, max_time=args.time_limit or 600.0,
-                         seed=args.seed, feedback_size=args.feedback_size,
+                         constraints=args.constraints, max_time=max_time,
+                         seed=args.seed, feedback_size=feedback_size,
                          coast_encoding=args.coast_encoding or "timesteps")
     total = time.perf_counter() - start
     s = solution.stats
@@ -719,8 +723,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--domain", default="toy", help="bundled domain (default toy)")
     p.add_argument("--problem", default="0", help="index 0-29 in the benchmark set")
     p.add_argument("--method", default="incremental", choices=METHODS)
-    p.add_argument("--feedback-size", type=int, default=5, metavar="K",
-                   help="viz-coast: refinement failures cached before the VLM revises")
+    p.add_argument("--feedback-size", type=int, default=None, metavar="K",
+                   help="viz-coast: refinement failures cached before the VLM revises "
+                        "(default 5)")
     p.add_argument("--coast-encoding", default=None, choices=("timesteps", "flags"),
                    help="coast: COAST's timestep objects (default) or our prefix flags")
     p.add_argument("--execute", action="store_true",

@@ -136,5 +136,6 @@ class SimError(CoastZ3Error):
 
 
 class OptionError(CoastZ3Error, ValueError):
-    """Options that do not fit together (a baseline that fixes its planner given another).
-    A ValueError too, as a bad argument value is in Python."""
+    """Options that do not fit together (a baseline that fixes its planner given another), or
+    a value an option does not take (an unknown method or COAST encoding). A ValueError too,
+    as a bad argument value is in Python."""

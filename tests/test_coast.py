@@ -10,6 +10,7 @@ from coast_z3.pddl import ground, parse_domain, parse_problem
 from coast_z3.pddl.task import GroundTask
 from coast_z3.pddl.writer import domain_to_pddl, problem_to_pddl
 from coast_z3.refine.coast import ENCODINGS, coast_rewrite, timestep
+from coast_z3.refine.result import RefinementStatus, stats_json
 
 
 def _applicable_sequence(task: GroundTask, steps, encoding: str = "flags") -> bool:
@@ -222,14 +223,14 @@ def test_timestep_rewrite_is_coasts_mechanism():
 def test_timesteps_grow_when_the_plan_needs_more_and_never_reach_the_plan():
     import coast_z3
     from coast_z3.domains import toy
-    from coast_z3.refine.coast import refine_coast
+    from coast_z3.refine.coast_queue import refine_coast
     from coast_z3.streams.problem import load
 
     loaded = load(toy.benchmark_problem(2))
     result = refine_coast(loaded, "z3", max_time=60, timesteps=2)
-    assert result.status == "solved", result.reason
-    assert result.stats["timestep_growths"] >= 1  # 2 timesteps hold no 4-step plan
-    assert result.stats["coast_encoding"] == "timesteps"
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    assert result.stats.strategy.timestep_growths >= 1  # 2 timesteps hold no 4-step plan
+    assert result.stats.strategy.encoding == "timesteps"
     arity = {a.name: len(a.parameters) for a in loaded.domain.actions}
     assert all(len(step.args) == arity[step.name] for step in result.plan)
     with pytest.raises(ValueError, match="unknown COAST encoding"):
@@ -271,15 +272,16 @@ def test_coast_with_fast_downward_grounds_only_the_optimistic_task(monkeypatch):
     """Fast Downward grounds for itself: the rewritten sets go to it lifted (grounding them
     in Python too, only to read the plan back, was 40 % of coast+fd's time)."""
     from coast_z3.domains import toy
-    from coast_z3.refine import coast
+    from coast_z3.refine import coast_queue, runner
     from coast_z3.streams.problem import load
 
     calls = []
-    real_ground = coast.ground
-    monkeypatch.setattr(coast, "ground", lambda *a: calls.append(a) or real_ground(*a))
-    result = coast.refine_coast(load(toy.benchmark_problem(2)), "fd", max_time=60)
-    assert result.status == "solved", result.reason
-    assert result.stats["planner_calls"] >= 2 and len(calls) == 1
+    real_ground = runner.ground
+    for module in (runner, coast_queue):  # the optimistic task, and any rewritten set
+        monkeypatch.setattr(module, "ground", lambda *a: calls.append(a) or real_ground(*a))
+    result = coast_queue.refine_coast(load(toy.benchmark_problem(2)), "fd", max_time=60)
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    assert result.stats.planner_calls >= 2 and len(calls) == 1
 
 
 def test_a_planner_error_ends_coast_at_once(monkeypatch):
@@ -287,7 +289,7 @@ def test_a_planner_error_ends_coast_at_once(monkeypatch):
     (the loop grew the timesteps up to the cap on an error before)."""
     from coast_z3.domains import toy
     from coast_z3.planners.base import PlanResult, PlanStatus
-    from coast_z3.refine import coast
+    from coast_z3.refine import coast_queue, runner
     from coast_z3.streams.problem import load
 
     class Broken:
@@ -297,7 +299,8 @@ def test_a_planner_error_ends_coast_at_once(monkeypatch):
             Broken.calls += 1
             return PlanResult(PlanStatus.ERROR, reason="the solver crashed")
 
-    monkeypatch.setattr(coast, "create_planner", lambda name, **options: Broken())
-    result = coast.refine_coast(load(toy.benchmark_problem(0)), "z3", max_time=30)
-    assert result.status == "error" and "the solver crashed" in result.reason
-    assert Broken.calls == 1 and "timestep_growths" not in result.stats
+    monkeypatch.setattr(runner, "create_planner", lambda name, **options: Broken())
+    result = coast_queue.refine_coast(load(toy.benchmark_problem(0)), "z3", max_time=30)
+    assert result.status is RefinementStatus.ERROR and "the solver crashed" in result.reason
+    assert Broken.calls == 1 and result.stats.strategy.timestep_growths == 0
+    assert "timestep_growths" not in stats_json(result.stats)

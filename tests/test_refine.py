@@ -7,6 +7,7 @@ from conftest import TOY_DOMAIN, TOY_STREAMS
 
 from coast_z3.domains import toy
 from coast_z3.refine import refine_incremental
+from coast_z3.refine.result import RefinementStatus
 from coast_z3.streams import from_fn, from_gen_fn, from_test
 from coast_z3.streams.language import Or, PDDLProblem
 from coast_z3.streams.problem import load
@@ -36,7 +37,7 @@ def test_a_failed_region_is_blocked_and_the_other_one_used(planner):
     for regions in ([narrow, wide], [wide, narrow]):  # the first plan picks one of the two
         loaded = load(problem(regions, regions))
         result = refine_incremental(loaded, planner, attempts=5)
-        assert result.status == "solved", result.reason
+        assert result.status is RefinementStatus.SOLVED, result.reason
         pick, place = result.plan
         assert pick.name == "pick" and pick.args[0] == "a" and pick.args[1] == 0.0
         assert place.name == "place" and place.args[2] == wide and place.args[1] == 6.0
@@ -45,9 +46,9 @@ def test_a_failed_region_is_blocked_and_the_other_one_used(planner):
             assert failure.stream == "sample-pose" and failure.inputs == ("a", narrow)
             assert failure.action[0] == "place" and failure.step == 1
             assert any(atom.predicate == "holding" for atom in failure.state)
-        assert result.stats["refinement_failures"] == len(result.failures)
-        assert result.stats["planner_calls"] == len(result.failures) + 1
-        assert result.stats["constraints_learned"] == len(result.failures)
+        assert result.stats.refinement_failures == len(result.failures)
+        assert result.stats.planner_calls == len(result.failures) + 1
+        assert result.stats.constraints_learned == len(result.failures)
         failures += len(result.failures)
     assert failures >= 1  # in one of the two orders the narrow region was tried first
 
@@ -58,8 +59,8 @@ def test_refinement_failures_until_nothing_is_left():
     result = refine_incremental(loaded, "pysat", attempts=3, max_horizon=6)
     # the learned blocks leave no plan, so the loop restarts from the first constraints and
     # samples on (probabilistic completeness) until the failure limit: no sample ever fits
-    assert result.status == "failure-limit" and result.plan is None
-    assert result.stats["restarts"] >= 1
+    assert result.status is RefinementStatus.FAILURE_LIMIT and result.plan is None
+    assert result.stats.strategy.restarts >= 1
     assert len(result.failures) >= 1 and result.failures[0].stream == "sample-pose"
 
 
@@ -67,7 +68,7 @@ def test_failure_limit():
     narrow = (2.0, 2.5)
     loaded = load(problem([narrow], [narrow]))
     result = refine_incremental(loaded, "pysat", attempts=3, max_failures=1)
-    assert result.status == "failure-limit" and len(result.failures) == 1
+    assert result.status is RefinementStatus.FAILURE_LIMIT and len(result.failures) == 1
 
 
 # ------------------------------------------------------------------ the PDDLStream surface
@@ -158,8 +159,8 @@ def test_a_raising_stream_is_reported_and_counts_as_a_failed_sample():
     p = PDDLProblem(p.domain_pddl, p.constant_map, p.stream_pddl,
                     {**p.stream_map, "sample-pose": from_gen_fn(broken)}, p.init, p.goal)
     result = refine_incremental(load(p), "pysat", max_horizon=4)
-    assert result.status == "unsolvable" and result.failures
-    error = result.stats["stream_errors"][0]
+    assert result.status is RefinementStatus.UNSOLVABLE and result.failures
+    error = result.stats.sampling.errors[0]
     assert error["stream"] == "sample-pose" and "no collision model" in error["error"]
     assert "(5.0, 7.0)" in error["inputs"]
     with pytest.raises(StreamFunctionError, match="stream 'sample-pose' raised ValueError"):
@@ -179,7 +180,7 @@ def test_a_stream_that_never_yields_is_bounded_by_the_time_budget():
                     {**p.stream_map, "sample-pose": from_gen_fn(silent)}, p.init, p.goal)
     start = time.monotonic()
     result = refine_incremental(load(p), "pysat", max_time=0.5, attempts=10**6)
-    assert result.status == "timeout" and time.monotonic() - start < 3
+    assert result.status is RefinementStatus.TIMEOUT and time.monotonic() - start < 3
 
 
 # ------------------------------------------------------------------ negated test streams
@@ -203,7 +204,7 @@ def test_negated_test_stream_through_a_derived_predicate():
     the cfree test. Optimistically every test passes; on real values the centre of the goal
     region is occupied by b, so the first placement fails the test and b must move first."""
     result = refine_incremental(load(_cfree_problem()), "pysat", max_failures=20)
-    assert result.status == "solved", result.reason
+    assert result.status is RefinementStatus.SOLVED, result.reason
     names = [(a.name, a.args[0]) for a in result.plan]
     assert names.index(("pick", "b")) < names.index(("place", "a"))  # b moved out first
     b_final = [a.args[1] for a in result.plan if a.name == "place" and a.args[0] == "b"][-1]
@@ -245,7 +246,7 @@ def test_fluent_stream_sees_the_state_where_its_action_runs():
     p = PDDLProblem(FLUENT_DOMAIN, {"a": "a", "b": "b"}, FLUENT_STREAMS, stream_map, init,
                     ("In", "a", (5.0, 7.0)))
     result = refine_incremental(load(p), "pysat", max_failures=20, attempts=2)
-    assert result.status == "solved", result.reason
+    assert result.status is RefinementStatus.SOLVED, result.reason
     place_a = [a for a in result.plan if a.name == "place" and a.args[0] == "a"][-1]
     assert place_a.args[3] == ("trajectory", "a", 6.0)
     # the stream saw the state: AtPose facts over real values, b no longer at 6.0 in the end
@@ -274,9 +275,9 @@ def test_viz_coast_revision_hook_gets_the_cached_failures():
 
     method = VizCoastMethod(feedback_size=1, revise=revise)
     result = refine(loaded, method, "pysat", max_failures=20)
-    assert result.status == "solved", result.reason
+    assert result.status is RefinementStatus.SOLVED, result.reason
     assert calls and calls[0][0] == ["test-cfree"] and calls[0][1] == ["tmp-block-1"]
-    assert result.stats["method"] == "viz-coast" and result.stats["revisions"] >= 1
+    assert result.stats.method == "viz-coast" and result.stats.feedback.revisions >= 1
     names = [(a.name, a.args[0]) for a in result.plan]
     assert names.index(("pick", "b")) < names.index(("place", "a"))
 
@@ -347,11 +348,11 @@ def test_rules_certify_facts_from_their_premises():
     problem = PDDLProblem(domain, base.constant_map, streams, base.stream_map, base.init,
                           base.goal)
     result = refine_incremental(load(problem), "pysat")
-    assert result.status == "solved", result.reason
-    assert any(f[0] == "placeable" for f in result.stats["preimage"])
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    assert any(f[0] == "placeable" for f in result.stats.preimage)
     without = PDDLProblem(domain, base.constant_map, toy.STREAMS, base.stream_map, base.init,
                           base.goal)
-    assert refine_incremental(load(without), "pysat").status == "unsolvable"
+    assert refine_incremental(load(without), "pysat").status is RefinementStatus.UNSOLVABLE
 
 
 def test_stream_functions_give_the_refined_plan_its_cost():
@@ -402,7 +403,7 @@ def test_external_predicates_are_evaluated_lazily_as_negated_tests():
     stream_map = {"sample-pose": base.stream_map["sample-pose"], "collide": collide}
     problem = PDDLProblem(domain, base.constant_map, streams, stream_map, base.init, base.goal)
     result = refine_incremental(load(problem), "pysat")
-    assert result.status == "solved", result.reason
+    assert result.status is RefinementStatus.SOLVED, result.reason
     assert result.failures and result.failures[0].stream == "not-collide"
     assert calls  # evaluated on real values, lazily
     placed = {a.args[0]: a.args[1] for a in result.plan if a.name == "place"}
@@ -452,5 +453,5 @@ def test_a_block_learned_from_unlucky_samples_is_undone_by_a_restart():
     p = PDDLProblem(base.domain_pddl, base.constant_map, base.stream_pddl, stream_map,
                     base.init, base.goal)
     result = refine_incremental(load(p), "pysat", attempts=10)
-    assert result.status == "solved", result.reason
-    assert result.stats["restarts"] >= 1
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    assert result.stats.strategy.restarts >= 1

@@ -10,7 +10,7 @@ continuation of the failed prefix, and nothing else. Two encodings of that block
   equality, the earlier logs as its condition) that adds ``(coast-fail-<a_k> args_k t_k
   t_k+1)``, and ``a_k`` has the precondition ``(not (coast-fail-<a_k> ..))``; a failure at
   step 0 puts the fail fact into the initial state. The timesteps bound the plan length, so
-  the loop grows them when a set has no plan that short (:func:`refine_coast`).
+  the loop grows them when a set has no plan that short (:mod:`coast_z3.refine.coast_queue`).
 - ``flags`` (ours): block ``j`` gets 0-ary *prefix* flags ``coast-log-j-0 ..
   coast-log-j-k``: ``coast-log-j-i`` holds while the plan so far is exactly ``a_0 ..
   a_{i-1}`` (the first is in the initial state; action ``a_i``, its arguments matched by
@@ -28,26 +28,15 @@ edits PDDL text), so the same domain serves Fast Downward (``coast+fd``) and the
 (``coast+z3``: COAST's overhead on the Z3 planner, a new task per constraint set). The
 refinement itself always sees the domain's own actions (the optimistic task ground once).
 
-**The loop** (COAST's "improved" algorithm, Vu et al.): a priority queue of constraint sets,
-least-visited first, then the one with more blocks, then the newest. Each iteration takes one,
-plans under it, computes the stream plan and samples it with COAST's binding queue
-(best-first over partial bindings: least-sampled instance first, then fewer results to go,
-then newest) until the budget ``search_sample_ratio x`` (cumulative planning time) minus the
-cumulative sampling time is spent, each instance at least once. Success returns the plan.
-Otherwise the set goes back into the queue unchanged
-(more samples later) together with the set plus the new block.
+**The loop** (COAST's queue of constraint sets and its binding queue) is a strategy of the
+refinement runner: :mod:`coast_z3.refine.coast_queue`.
 """
 
 from __future__ import annotations
 
-import heapq
-import itertools
-import time
 from dataclasses import replace
-from typing import Any
 
 from ..constraints.to_pddl import move_to_constants
-from ..pddl.ground import ground
 from ..pddl.model import (
     Action,
     Add,
@@ -66,13 +55,6 @@ from ..pddl.model import (
     TypedName,
     When,
 )
-from ..planners import create_planner
-from ..streams.problem import LoadedProblem, optimistic_problem
-from .loop import LOG as TRACE
-from .loop import RefinementResult, backend_stats, plan_text, record_solution
-from .phases import PhaseClock
-from .refinement import RefinementFailure, refine_plan
-from .sampling import Samplers
 
 LOG, FAIL = "coast-log-", "coast-fail-"
 AT, NEXT, TIMESTEP = "coast-at", "coast-next", "coast-t"
@@ -103,7 +85,7 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
     takes two more arguments, the timesteps it goes from and to). ``"flags"`` is ours:
     0-ary prefix flags, no bound on the plan length and no timestep arguments."""
     if encoding == "timesteps":
-        needed = _steps_needed(blocks)
+        needed = steps_needed(blocks)
         if timesteps is None:
             timesteps = max(MIN_TIMESTEPS, 2 * needed)
         if timesteps < needed:
@@ -115,7 +97,7 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
     raise ValueError(f"unknown COAST encoding {encoding!r}; choose from {', '.join(ENCODINGS)}")
 
 
-def _steps_needed(blocks: list[Block] | tuple[Block, ...]) -> int:
+def steps_needed(blocks: list[Block] | tuple[Block, ...]) -> int:
     """Timesteps a set of blocks needs at least: each names the step after its failed one."""
     return max((k + 1 for _, k in blocks), default=1)
 
@@ -294,155 +276,3 @@ def _rewrite_flags(domain: Domain, problem: Problem, blocks: list[Block],
     new_domain = replace(domain, requirements=requirements, predicates=tuple(predicates),
                          actions=tuple(actions))
     return move_to_constants(new_domain, replace(problem, init=tuple(init)), named)
-
-
-def _block(failure: RefinementFailure) -> Block:
-    """The prefix block a refinement failure teaches: the plan and the step that failed."""
-    return (tuple(failure.plan), failure.step)
-
-
-def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float = 60.0,
-                 max_failures: int = 100, attempts: int = 10, max_level: int = 3,
-                 search_sample_ratio: float = 1.0, encoding: str = "timesteps",
-                 timesteps: int | None = None, max_timesteps: int = 512,
-                 fail_fast: bool = False, clock: PhaseClock | None = None,
-                 **planner_options: Any) -> RefinementResult:
-    """Plan and refine ``loaded`` with COAST's loop (see the module docstring).
-
-    ``encoding``: see :func:`coast_rewrite`. With ``"timesteps"`` a constraint set starts
-    with ``timesteps`` timestep objects (default: ``MIN_TIMESTEPS`` or twice the longest
-    plan seen) and doubles them, up to ``max_timesteps``, when the planner finds no plan that
-    short: COAST fixes the number in its domain files, which a library cannot know."""
-    if encoding not in ENCODINGS:
-        raise ValueError(f"unknown COAST encoding {encoding!r}; choose from "
-                         f"{', '.join(ENCODINGS)}")
-    if encoding != "timesteps" and timesteps is not None:
-        raise ValueError("timesteps= belongs to encoding='timesteps'")
-    clock = PhaseClock() if clock is None else clock
-    deadline = time.monotonic() + max_time
-    with clock.phase("instantiation"):
-        problem, facts = optimistic_problem(loaded, max_level)
-    samplers = Samplers(loaded, attempts, fail_fast, deadline=deadline)
-    failures: list[RefinementFailure] = []
-    tasks: dict[tuple[Block, ...], Any] = {}  # ground (SAT) or lifted (FD) per set
-    horizon: dict[tuple[Block, ...], int] = {}
-    visits: dict[tuple[Block, ...], int] = {}
-    stats: dict[str, Any] = {"planner_calls": 0, "method": "coast",
-                             "constraints_learned": 0, "optimistic_results": len(facts.results),
-                             "queue_pops": 0, "unsolvable_sets": 0, "coast_encoding": encoding}
-    # the refinement sees the domain's own actions: the rewrite's auxiliaries (timestep
-    # arguments, logs, flags) mean nothing to streams and must not reach the plan
-    with clock.phase("grounding"):
-        base = ground(loaded.domain, problem)
-    by_key = {(a.name, a.args): a for a in base.actions}
-    longest = 0
-    if planner in ("fd", "fd-lama"):
-        # Fast Downward's invariant synthesis runs for minutes on the rewritten domains
-        # (0-ary prefix flags under conditional effects; 7 s -> timeouts on the toy)
-        planner_options.setdefault("invariant_time_limit", 1.0)
-    with clock.phase("planning"):  # a backend's first use imports its solver
-        task_planner = create_planner(planner, **planner_options)
-    order = itertools.count()
-    queue: list[tuple[int, int, int, tuple[Block, ...]]] = [(0, 0, next(order), ())]
-    sampling_spent = 0.0
-    choice: dict[tuple, int] = {}  # persists: a plan sampled again continues with new samples
-
-    lifted = getattr(task_planner, "solve_lifted", None)  # Fast Downward grounds for itself
-
-    def base_plan(steps) -> list:
-        strip = strip_timesteps if encoding == "timesteps" else (lambda args: args)
-        try:
-            return [by_key[(name, strip(args))] for name, args in steps]
-        except KeyError as missing:  # the rewrite only adds preconditions: cannot happen
-            raise RuntimeError(f"the rewritten task planned {missing}, which the optimistic "
-                               "task does not have") from None
-
-    def plan_under(blocks):
-        """(status, reason, plan over the optimistic task's actions or None) for ``blocks``,
-        growing the timesteps while the planner finds no plan that short."""
-        while True:
-            task = tasks.get(blocks)
-            if task is None:
-                if encoding == "timesteps":
-                    horizon[blocks] = max(_steps_needed(blocks), horizon.get(blocks)
-                                          or timesteps or max(MIN_TIMESTEPS, 2 * longest))
-                with clock.phase("grounding"):
-                    task = coast_rewrite(loaded.domain, problem, list(blocks),
-                                         encoding=encoding, timesteps=horizon.get(blocks))
-                    if lifted is None:
-                        task = ground(*task)
-                tasks[blocks] = task
-            with clock.phase("planning"):
-                if lifted is not None:
-                    planned = lifted(*task, deadline=deadline)
-                    steps = planned.steps
-                else:
-                    planned = task_planner.solve(task, None, deadline=deadline)
-                    steps = None if planned.plan is None else [(a.name, a.args)
-                                                               for a in planned.plan]
-            stats["planner_calls"] += 1
-            status = planned.status
-            # only "no plan that short" asks for more timesteps; a timeout or an error is final
-            if (status.json_status != "unsolvable" or encoding != "timesteps"
-                    or horizon[blocks] >= max_timesteps):
-                return status, planned.reason, (None if steps is None else base_plan(steps))
-            horizon[blocks] = min(max_timesteps, 2 * horizon[blocks])
-            del tasks[blocks]
-            stats["timestep_growths"] = stats.get("timestep_growths", 0) + 1
-
-    def finish(plan, status, reason):
-        stats.update(samplers.summary(), refinement_failures=len(failures),
-                     queue_left=len(queue))
-        stats.update(clock.stats())
-        TRACE.info("finished: %s (%s)", status, reason)
-        stats.update(backend_stats(task_planner))
-        return RefinementResult(plan, status, reason, failures, stats)
-
-    def push(blocks: tuple[Block, ...]) -> None:
-        # least-visited first, then more blocks, then the newest (COAST's priority)
-        heapq.heappush(queue, (visits.get(blocks, 0), -len(blocks), -next(order), blocks))
-
-    try:
-        while queue:
-            if time.monotonic() > deadline:
-                return finish(None, "timeout", f"time limit of {max_time} s reached")
-            _, _, _, blocks = heapq.heappop(queue)
-            visits[blocks] = visits.get(blocks, 0) + 1
-            stats["queue_pops"] += 1
-            status, reason, plan = plan_under(blocks)
-            if plan is None:
-                if status.json_status == "timeout":
-                    return finish(None, "timeout", f"planner: {reason}")
-                if status.json_status == "error":
-                    return finish(None, "error", f"planner: {reason}")
-                stats["unsolvable_sets"] += 1
-                continue  # this set is exhausted; the older ones stay in the queue
-            budget = search_sample_ratio * clock.seconds["planning"] - sampling_spent
-            t0 = time.perf_counter()
-            longest = max(longest, len(plan))
-            TRACE.info("set of %d block(s), plan %d: %s", len(blocks), stats["planner_calls"],
-                       plan_text([(a.name, a.args) for a in plan]))
-            sampled = samplers.time_s
-            with clock.phase("refinement"):
-                attempt = refine_plan(loaded, base, facts, plan, samplers, attempts,
-                                      budget_s=max(0.0, budget), choice=choice,
-                                      binding_queue=True)
-            clock.move("refinement", "sampling", samplers.time_s - sampled)
-            sampling_spent += time.perf_counter() - t0
-            if attempt.failure is None:
-                return finish(attempt.plan, "solved", record_solution(stats, attempt, failures))
-            failures.append(attempt.failure)
-            TRACE.info("refinement failure %d: %s at step %d; blocked that prefix",
-                       len(failures), attempt.failure.reason, attempt.failure.step)
-            if len(failures) >= max_failures:
-                return finish(None, "failure-limit", f"{len(failures)} refinement failures")
-            stats["constraints_learned"] += 1
-            with clock.phase("learning"):
-                push(blocks)  # the same set again later: other samples may work
-                new = _block(attempt.failure)
-                if new not in blocks:
-                    push(blocks + (new,))
-        return finish(None, "unsolvable", "every constraint set in COAST's queue is "
-                                          "unsolvable")
-    except KeyboardInterrupt:
-        return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

@@ -18,9 +18,15 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from ..constraints.model import Constraint, ConstraintSet
+from ..errors import ConstraintError, OptionError
+from .defaults import DEFAULT_FEEDBACK_SIZE
+from .result import FeedbackStats
+
+if TYPE_CHECKING:
+    from .refinement import RefinementFailure
 
 ReviseHook = Callable[[list, ConstraintSet], "ConstraintSet | None"]
 
@@ -37,33 +43,64 @@ class Feedback(Protocol):
 
 
 class Method(Protocol):
+    """What the refinement loop asks of a method: ``learn`` turns a failure into the next
+    constraint set; the other hooks have defaults here (a subclass keeps what it does not
+    override), so the loop calls every hook directly.
+
+    ``relax`` is asked when the planner proves there is no plan, ``repair`` when the planner
+    cannot apply the constraints, ``reset`` when the loop goes back to the constraints it
+    started with; ``feedback_stats`` reports the constraint writer's calls."""
+
     name: str
     #: seconds spent in the constraint writer's hooks during ``learn`` (the VLM's revision)
-    feedback_time_s: float
+    feedback_time_s: float = 0.0
 
-    def learn(self, failure, block: Constraint, constraints: ConstraintSet) -> ConstraintSet:
+    def learn(self, failure: RefinementFailure, block: Constraint,
+              constraints: ConstraintSet) -> ConstraintSet:
         """The constraints to plan with after ``failure`` (``block`` forbids its action in
         its state)."""
+        ...
+
+    def relax(self, reason: str, conflicting: list, constraints: ConstraintSet
+              ) -> ConstraintSet | None:
+        """No plan under ``constraints``: a less restrictive set, or None (the loop goes on
+        without: restart, deeper instantiation, or unsolvable)."""
+        del reason, conflicting, constraints
+        return None
+
+    def repair(self, error: ConstraintError, constraints: ConstraintSet
+               ) -> ConstraintSet | None:
+        """The planner cannot apply ``constraints``: a fixed set, or None (the loop
+        re-raises ``error``)."""
+        del error, constraints
+        return None
+
+    def reset(self) -> None:
+        """The loop went back to the constraints it started with."""
+
+    def feedback_stats(self) -> FeedbackStats | None:
+        """The constraint writer's calls, for the stats (None: the method has none)."""
+        return None
 
 
-class IncrementalMethod:
+class IncrementalMethod(Method):
     name = "incremental"
-    feedback_time_s = 0.0
 
-    def learn(self, failure, block: Constraint, constraints: ConstraintSet) -> ConstraintSet:
+    def learn(self, failure: RefinementFailure, block: Constraint,
+              constraints: ConstraintSet) -> ConstraintSet:
         del failure
         return constraints.with_constraints(block)
 
 
-class VizCoastMethod:
+class VizCoastMethod(Method):
     name = "viz-coast"
 
-    def __init__(self, feedback_size: int = 5, revise: ReviseHook | None = None,
+    def __init__(self, feedback_size: int = DEFAULT_FEEDBACK_SIZE, revise: ReviseHook | None = None,
                  feedback: Feedback | None = None) -> None:
         if feedback_size < 1:
-            raise ValueError("feedback_size must be at least 1")
+            raise OptionError("feedback_size must be at least 1")
         if revise is not None and feedback is not None:
-            raise ValueError("give revise= or feedback=, not both")
+            raise OptionError("give revise= or feedback=, not both")
         self.feedback_size = feedback_size
         self.feedback = feedback
         self.revise = feedback.revise if feedback is not None else revise
@@ -75,7 +112,8 @@ class VizCoastMethod:
         self.revisions = 0
         self.feedback_time_s = 0.0
 
-    def learn(self, failure, block: Constraint, constraints: ConstraintSet) -> ConstraintSet:
+    def learn(self, failure: RefinementFailure, block: Constraint,
+              constraints: ConstraintSet) -> ConstraintSet:
         if self.permanent:
             return constraints.with_constraints(block)
         temporary = replace(block, id=f"tmp-{block.id}")
@@ -115,7 +153,8 @@ class VizCoastMethod:
         self.relaxations += 1
         return self._restart(relaxed)
 
-    def repair(self, error: Exception, constraints: ConstraintSet) -> ConstraintSet | None:
+    def repair(self, error: ConstraintError, constraints: ConstraintSet
+               ) -> ConstraintSet | None:
         """The planner could not apply the constraints: a fixed set, or None (re-raise)."""
         if self.feedback is None:
             return None
@@ -124,6 +163,9 @@ class VizCoastMethod:
             return None
         self.repairs += 1
         return self._restart(repaired)
+
+    def feedback_stats(self) -> FeedbackStats:
+        return FeedbackStats(self.revisions, self.relaxations, self.repairs)
 
     def _restart(self, constraints: ConstraintSet) -> ConstraintSet:
         """A new file from the writer replaces the temporary blocks and the cache."""

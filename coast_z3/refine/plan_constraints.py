@@ -21,7 +21,9 @@ from ..pddl.ground import ground
 from ..pddl.task import GroundAction, GroundTask
 from ..streams.language import WILD, PlanConstraints
 from ..streams.problem import LoadedProblem, optimistic_problem
+from .defaults import DEFAULT_ATTEMPTS, DEFAULT_MAX_FAILURES, DEFAULT_MAX_LEVEL
 from .refinement import PlanRefinement, refine_plan
+from .result import stats_json
 from .sampling import Samplers
 
 #: one skeleton argument: ("object", name), ("param", "?x") or ("wild", None)
@@ -91,7 +93,8 @@ def groundings(task: GroundTask, steps: Sequence[tuple[str, tuple[Arg, ...]]],
 
 
 def try_skeletons(loaded: LoadedProblem, constraints: PlanConstraints, *, max_time: float,
-                  max_failures: int = 100, attempts: int = 10, max_level: int = 3,
+                  max_failures: int = DEFAULT_MAX_FAILURES, attempts: int = DEFAULT_ATTEMPTS,
+                  max_level: int = DEFAULT_MAX_LEVEL,
                   fail_fast: bool = True) -> SkeletonRun:
     """Refine the skeletons' groundings in turn, resampling, within the budgets."""
     start = time.perf_counter()
@@ -105,8 +108,9 @@ def try_skeletons(loaded: LoadedProblem, constraints: PlanConstraints, *, max_ti
     choice: dict[tuple, int] = {}
 
     def stats() -> dict[str, Any]:
-        return {**samplers.summary(), "skeletons": len(skeletons), "skeleton_plans": tried,
-                "skeleton_failures": failures, "skeleton_time_s": time.perf_counter() - start}
+        return {**stats_json(samplers.summary()), "skeletons": len(skeletons),
+                "skeleton_plans": tried, "skeleton_failures": failures,
+                "skeleton_time_s": time.perf_counter() - start}
 
     while failures < max_failures and time.monotonic() < deadline:
         progress = False

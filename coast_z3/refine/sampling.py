@@ -23,6 +23,7 @@ from ..streams.generator import WildOutput, get_next
 from ..streams.optimistic import StreamResult, is_rule
 from ..streams.problem import LoadedProblem
 from .replay import first_use
+from .result import SamplingStats, StreamStats
 
 
 class Samplers:
@@ -69,14 +70,13 @@ class Samplers:
         rate = successes / draws
         return (rate >= 1.0, rate * seconds / draws)
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> SamplingStats:
         """What sampling did, for a result's stats (every refinement loop reports this)."""
-        return {"sampling_time_s": self.time_s, "stream_errors": self.errors,
-                "streams": self.report(), "wild_facts": [fact for _, fact in self.wild_facts],
-                "stream_calls": self.calls, "samples_discarded": self.discarded}
+        return SamplingStats(self.time_s, self.calls, self.discarded, tuple(self.errors),
+                             self.report(), tuple(fact for _, fact in self.wild_facts))
 
-    def report(self) -> dict[str, dict[str, float]]:
-        return {name: {"attempts": d, "successes": k, "time_s": round(t, 6)}
+    def report(self) -> dict[str, StreamStats]:
+        return {name: StreamStats(d, k, round(t, 6))
                 for name, (d, k, t) in sorted(self.per_stream.items())}
 
     @staticmethod

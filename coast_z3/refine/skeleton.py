@@ -13,7 +13,6 @@ or the stream that produced nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from ..errors import PlanFormatError
 from ..pddl.ground import ground
@@ -21,7 +20,9 @@ from ..pddl.model import Domain
 from ..pddl.task import GroundAction, GroundTask
 from ..streams.language import Action
 from ..streams.problem import LoadedProblem, optimistic_problem
+from .defaults import DEFAULT_ATTEMPTS, DEFAULT_MAX_LEVEL
 from .refinement import RefinementFailure, refine_plan
+from .result import SamplingStats
 from .sampling import Samplers
 
 WILDCARD = "?"
@@ -144,7 +145,8 @@ class SkeletonRefiner:
     """The optimistic task of one problem, ground once, and its samplers, kept across the
     plans tried on it (as the refinement loop keeps them across iterations)."""
 
-    def __init__(self, loaded: LoadedProblem, *, max_level: int = 3, attempts: int = 10,
+    def __init__(self, loaded: LoadedProblem, *, max_level: int = DEFAULT_MAX_LEVEL,
+                 attempts: int = DEFAULT_ATTEMPTS,
                  deadline: float | None = None) -> None:
         self.loaded = loaded
         problem, self.facts = optimistic_problem(loaded, max_level)
@@ -169,6 +171,6 @@ class SkeletonRefiner:
                                attempt.plan, attempt.preimage)
 
     @property
-    def stats(self) -> dict[str, Any]:
-        return {"stream_calls": self.samplers.calls, "sampling_time_s": self.samplers.time_s,
-                "stream_errors": self.samplers.errors}
+    def stats(self) -> SamplingStats:
+        """What sampling did on the plans tried so far."""
+        return self.samplers.summary()

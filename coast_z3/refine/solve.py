@@ -17,11 +17,13 @@ from ..errors import OptionError, UnknownBackend
 from ..planners import backend_info
 from ..streams.language import INF, Certificate, PDDLProblem, PlanConstraints, Solution
 from ..streams.problem import load, named_problem
-from .coast import refine_coast
-from .loop import RefinementResult, refine
+from .coast_queue import refine_coast
+from .defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_FAILURES, DEFAULT_MAX_TIME_S
+from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
 from .phases import PhaseClock
 from .plan_constraints import try_skeletons
+from .result import RefinementResult, RefinementStatus, stats_json
 
 METHODS = ("incremental", "viz-coast", "coast")
 #: the paper's baseline names: a method with its planner
@@ -64,8 +66,9 @@ def _planner_name(planner: str, stats: dict[str, Any]) -> str:
 
 def solve(problem: PDDLProblem, method: str | None = None, planner: str | None = "auto",
           constraints: str | os.PathLike | ConstraintSet | PlanConstraints | None = None,
-          max_time: float = 600.0, max_refinement_failures: int = 100, seed: int = 0,
-          feedback_size: int = 5, revise: Any = None, feedback: Any = None,
+          max_time: float = DEFAULT_MAX_TIME_S,
+          max_refinement_failures: int = DEFAULT_MAX_FAILURES, seed: int = 0,
+          feedback_size: int = DEFAULT_FEEDBACK_SIZE, revise: Any = None, feedback: Any = None,
           coast_encoding: str = "timesteps", algorithm: str | None = None,
           stream_errors: str = "raise", **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
@@ -91,11 +94,11 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     clock = PhaseClock()
     if method is None:
         if algorithm is not None and algorithm not in ALGORITHM_METHODS:
-            raise ValueError(f"unknown PDDLStream algorithm {algorithm!r}; available: "
+            raise OptionError(f"unknown PDDLStream algorithm {algorithm!r}; available: "
                              f"{', '.join(ALGORITHM_METHODS)}")
         method = ALGORITHM_METHODS.get(algorithm or "incremental", "incremental")
     if stream_errors not in ("raise", "sample"):
-        raise ValueError(f"stream_errors= is 'raise' or 'sample', not {stream_errors!r}")
+        raise OptionError(f"stream_errors= is 'raise' or 'sample', not {stream_errors!r}")
     if planner is None:
         planner = "auto"
     if max_time is None or max_time == INF:
@@ -110,7 +113,7 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
                              f"loop with {planner!r} use method='coast', planner={planner!r}")
         method, planner = COMBINATIONS[method]
     if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; available: "
+        raise OptionError(f"unknown method {method!r}; available: "
                          f"{', '.join(METHODS + tuple(COMBINATIONS))}")
     stats: dict[str, Any] = {"method": method}
     if algorithm is not None:
@@ -134,9 +137,9 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
         with clock.phase("constraints"):
             rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     if method != "viz-coast" and (feedback is not None or revise is not None):
-        raise ValueError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
+        raise OptionError(f"feedback= and revise= belong to method='viz-coast', not {method!r}")
     if method != "coast" and coast_encoding != "timesteps":
-        raise ValueError(f"coast_encoding= belongs to method='coast', not {method!r}")
+        raise OptionError(f"coast_encoding= belongs to method='coast', not {method!r}")
     skeleton_run = None
     if plan_constraints is not None:
         stats["plan_constraints"] = {"skeletons": None if plan_constraints.skeletons is None
@@ -152,13 +155,13 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
                                      or plan_constraints.exact):
         refined = skeleton_run.refined
         if refined is None:
-            result = RefinementResult(None, "unsolvable", skeleton_run.reason)
+            result = RefinementResult(None, RefinementStatus.UNSOLVABLE, skeleton_run.reason)
         else:
-            result = RefinementResult(refined.plan, "solved", skeleton_run.reason)
-            result.stats.update(preimage=refined.preimage, cost=refined.cost)
+            result = RefinementResult(refined.plan, RefinementStatus.SOLVED, skeleton_run.reason)
+            stats.update(preimage=refined.preimage, cost=refined.cost)
     elif method == "coast":
         if rules is not None and len(rules):
-            raise ValueError("method='coast' learns its own prefix blocks; it takes no "
+            raise OptionError("method='coast' learns its own prefix blocks; it takes no "
                              "constraints file (use viz-coast)")
         ratio = float(pddlstream_kwargs.get("search_sample_ratio", 1.0))
         stats["ignored_options"] = [o for o in stats["ignored_options"]
@@ -173,14 +176,16 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
         result = refine(loaded, chosen, name, max_time=max_time,
                         max_failures=max_refinement_failures, constraints=rules,
                         fail_fast=stream_errors == "raise", clock=clock)
-    stats.update(result.stats)
+    if result.stats is not None:
+        stats.update(stats_json(result.stats))
     if "backend" in stats:  # auto: report the backend that planned
         stats["planner_requested"] = stats["planner"]
         stats["planner"] = stats.pop("backend")
-    stats.update(status=result.status, reason=result.reason)
+    stats.update(status=result.status.json_status, reason=result.reason)
     max_cost = INF if plan_constraints is None else plan_constraints.max_cost
     if result.plan is not None and stats.get("cost") is not None and stats["cost"] > max_cost:
-        stats.update(status="over-max-cost", reason=f"the plan found costs {stats['cost']}, "
+        stats.update(status=RefinementStatus.OVER_MAX_COST.json_status,
+                     reason=f"the plan found costs {stats['cost']}, "
                      f"more than PlanConstraints(max_cost={max_cost})")
         return Solution(None, INF, Certificate([], []), stats)
     if result.plan is None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from ..refine.defaults import DEFAULT_MAX_TIME_S
 from ..streams.language import INF, Certificate, PDDLProblem, Solution
 from ..streams.problem import load, problem_pddl
 from .base import ProviderError, VLMConfig, VLMProvider
@@ -27,7 +28,8 @@ from .transcript import Transcript
 
 def solve_vlm_only(problem: PDDLProblem, context: ReasoningContext, provider: VLMProvider,
                    config: VLMConfig | None = None, *, transcript: Transcript | None = None,
-                   max_prompts: int = 10, max_time: float = 600.0, seed: int = 0,
+                   max_prompts: int = 10, max_time: float = DEFAULT_MAX_TIME_S,
+                   seed: int = 0,
                    fresh_conversations: bool = False) -> Solution:
     """Ask for plans until one refines, the prompt budget is spent or time runs out."""
     from ..refine.skeleton import SkeletonRefiner
@@ -88,7 +90,6 @@ def _stats(talk: Conversation, refiner: Any, failures: int, outcomes: list[str],
     vlm = talk.stats
     return {"method": "vlm-only", "planner": "vlm", "refinement_failures": failures,
             "planning_time_s": 0.0, "planner_calls": 0, "constraints_learned": 0,
-            "sampling_time_s": refiner.stats["sampling_time_s"],
-            "stream_calls": refiner.stats["stream_calls"],
+            "sampling_time_s": refiner.stats.time_s, "stream_calls": refiner.stats.calls,
             "prompting_time_s": vlm["prompting_time_s"], "vlm": vlm,
             "plan_outcomes": outcomes, "total_time_s": time.perf_counter() - start}

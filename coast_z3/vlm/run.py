@@ -19,6 +19,7 @@ from typing import Any
 from ..constraints.loader import load_constraints
 from ..domains.registry import get_domain
 from ..errors import CoastZ3Error, SourceError
+from ..refine.defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_TIME_S
 from ..refine.solve import solve
 from ..streams.language import INF, Certificate, Solution
 from ..streams.problem import load, named_problem
@@ -110,7 +111,8 @@ def infer_constraints(domain: str, index: int, provider: VLMProvider, config: VL
 def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider | None,
                    config: VLMConfig | None = None, *, planner: str = "auto",
                    constraints_file: str | os.PathLike | None = None, seed: int = 0,
-                   max_time: float = 600.0, feedback_size: int = 5,
+                   max_time: float = DEFAULT_MAX_TIME_S,
+                   feedback_size: int = DEFAULT_FEEDBACK_SIZE,
                    transcript: str | os.PathLike | None = None,
                    reasoner: VisualReasoner | None = None,
                    limits: ReasonerLimits | None = None) -> Solution:
