@@ -21,7 +21,10 @@ from ..pddl.ground import ground
 from ..pddl.task import GroundAction, GroundTask
 from ..streams.language import WILD, PlanConstraints
 from ..streams.problem import LoadedProblem, optimistic_problem
-from .loop import PlanRefinement, _Samplers, refine_plan
+from .defaults import DEFAULT_ATTEMPTS, DEFAULT_MAX_FAILURES, DEFAULT_MAX_LEVEL
+from .refinement import PlanRefinement, refine_plan
+from .result import stats_json
+from .sampling import Samplers
 
 #: one skeleton argument: ("object", name), ("param", "?x") or ("wild", None)
 Arg = tuple[str, Any]
@@ -90,22 +93,24 @@ def groundings(task: GroundTask, steps: Sequence[tuple[str, tuple[Arg, ...]]],
 
 
 def try_skeletons(loaded: LoadedProblem, constraints: PlanConstraints, *, max_time: float,
-                  max_failures: int = 100, attempts: int = 10, max_level: int = 3,
+                  max_failures: int = DEFAULT_MAX_FAILURES, attempts: int = DEFAULT_ATTEMPTS,
+                  max_level: int = DEFAULT_MAX_LEVEL,
                   fail_fast: bool = True) -> SkeletonRun:
     """Refine the skeletons' groundings in turn, resampling, within the budgets."""
     start = time.perf_counter()
     deadline = time.monotonic() + max_time
     problem, facts = optimistic_problem(loaded, max_level)
     task = ground(loaded.domain, problem)
-    samplers = _Samplers(loaded, attempts, fail_fast, deadline)
+    samplers = Samplers(loaded, attempts, fail_fast, deadline)
     skeletons = [[(str(name).lower(), _args(loaded, args)) for name, args in skeleton]
                  for skeleton in constraints.skeletons or ()]
     failures, tried, reason = 0, 0, "no skeleton can be ground on the optimistic task"
     choice: dict[tuple, int] = {}
 
     def stats() -> dict[str, Any]:
-        return {**samplers.summary(), "skeletons": len(skeletons), "skeleton_plans": tried,
-                "skeleton_failures": failures, "skeleton_time_s": time.perf_counter() - start}
+        return {**stats_json(samplers.summary()), "skeletons": len(skeletons),
+                "skeleton_plans": tried, "skeleton_failures": failures,
+                "skeleton_time_s": time.perf_counter() - start}
 
     while failures < max_failures and time.monotonic() < deadline:
         progress = False
