@@ -312,14 +312,16 @@ def _value_names(constant_map: dict) -> dict:
     return names
 
 
-METHODS = ("incremental", "viz-coast", "coast", "coast+fd", "coast+z3", "no-feedback",
-           "vlm-only")
+METHODS = ("incremental", "viz-coast", "coast", "coast+fd", "coast+z3", "exhaustive",
+           "no-feedback", "vlm-only")
 METHOD_HELP = {
     "coast": "COAST: prefix blocks as PDDL rewrites, adaptive sampling, a queue of constraint "
              "sets (with --planner)",
     "coast+fd": "the paper's COAST+FD baseline: coast with Fast Downward",
     "coast+z3": "the paper's COAST+Z3 baseline: coast with the Z3 planner",
     "incremental": "one state-action block per refinement failure, growing horizon (IDTMP)",
+    "exhaustive": "PDDLStream's incremental algorithm: every stream on real values, round by "
+                  "round, then a plan over real facts",
     "viz-coast": "VLM-written constraints before search, feedback from planning "
                  "(with --provider; without one, temporary blocks only)",
     "no-feedback": "viz-coast, but every failure starts a fresh VLM conversation",

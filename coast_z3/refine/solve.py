@@ -19,13 +19,15 @@ from ..streams.language import INF, Certificate, PDDLProblem, PlanConstraints, S
 from ..streams.problem import load, named_problem
 from .coast_queue import refine_coast
 from .defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_FAILURES, DEFAULT_MAX_TIME_S
+from .exhaustive import Exhaustive
 from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
 from .phases import PhaseClock
 from .plan_constraints import try_skeletons
 from .result import RefinementResult, RefinementStatus, stats_json
+from .runner import run_refinement
 
-METHODS = ("incremental", "viz-coast", "coast")
+METHODS = ("incremental", "viz-coast", "coast", "exhaustive")
 #: the paper's baseline names: a method with its planner
 COMBINATIONS = {"coast+fd": ("coast", "fd"), "coast+z3": ("coast", "z3")}
 #: Fast Downward search names PDDLStream code passes as ``planner=``: all mean "use FD" here
@@ -43,7 +45,9 @@ _PDDLSTREAM_KEYWORDS = {"max_planner_time", "unit_costs", "success_cost", "verbo
                         "temp_dir", "clean", "fail_fast", "max_restarts",
                         "iteration_time"}
 #: PDDLStream's algorithm names (``algorithm=``, ``solve_focused`` ...) -> our methods
-ALGORITHM_METHODS = {"incremental": "incremental", "focused": "incremental",
+#: PDDLStream's incremental algorithm evaluates streams before planning, as ``exhaustive``
+#: does; its focused family plans first, as ``incremental`` does
+ALGORITHM_METHODS = {"incremental": "exhaustive", "focused": "incremental",
                      "binding": "incremental", "adaptive": "incremental"}
 #: what ``max_time=INF`` (PDDLStream's default: no limit) means here
 NO_LIMIT_S = 3600.0
@@ -99,7 +103,7 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
         if algorithm is not None and algorithm not in ALGORITHM_METHODS:
             raise OptionError(f"unknown PDDLStream algorithm {algorithm!r}; available: "
                              f"{', '.join(ALGORITHM_METHODS)}")
-        method = ALGORITHM_METHODS.get(algorithm or "incremental", "incremental")
+        method = ALGORITHM_METHODS[algorithm] if algorithm else "incremental"
     if stream_errors not in ("raise", "sample"):
         raise OptionError(f"stream_errors= is 'raise' or 'sample', not {stream_errors!r}")
     if planner is None:
@@ -176,6 +180,15 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
                               max_failures=max_refinement_failures, search_sample_ratio=ratio,
                               encoding=coast_encoding, fail_fast=stream_errors == "raise",
                               clock=clock)
+    elif method == "exhaustive":
+        if rules is not None and len(rules):
+            raise OptionError("method='exhaustive' plans over real facts only; it takes no "
+                              "constraints file (use viz-coast)")
+        result = run_refinement(loaded, Exhaustive(INF if plan_constraints is None
+                                                   else plan_constraints.max_cost),
+                                name, max_time=max_time,
+                                max_failures=max_refinement_failures,
+                                fail_fast=stream_errors == "raise", clock=clock)
     else:
         chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
                   else IncrementalMethod())

@@ -77,6 +77,13 @@ def _bindings(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]],
             yield from _bindings(rest, index, new)
 
 
+def join_domain(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]]
+                ) -> Iterator[dict[str, str]]:
+    """Every binding of ``atoms``' variables under which all of them are among the indexed
+    facts (``index``: predicate -> argument tuples): a stream's domain over what is known."""
+    return _bindings(list(atoms), index, {})
+
+
 #: the name prefix of a ``:rule`` treated as a stream: a test that always holds (no Python
 #: function to call; a colon never appears in a PDDL name, so nothing collides with it)
 RULE = ":rule-"

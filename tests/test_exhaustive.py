@@ -1,0 +1,93 @@
+"""``exhaustive``: PDDLStream's incremental algorithm (streams on real values, then a plan on
+real facts), on a roadmap that plan-first methods cannot guess."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import coast_z3
+from coast_z3.errors import OptionError
+from coast_z3.streams.generator import from_gen_fn, from_test
+from coast_z3.streams.language import PDDLProblem
+
+DOMAIN = """(define (domain roadmap) (:requirements :strips :derived-predicates)
+  (:predicates (Conf ?q) (AtConf ?q) (Region ?r) (Contained ?q ?r) (Motion ?q1 ?q2) (In ?r))
+  (:derived (In ?r) (exists (?q) (and (AtConf ?q) (Contained ?q ?r))))
+  (:action move :parameters (?q1 ?q2)
+    :precondition (and (AtConf ?q1) (Motion ?q1 ?q2))
+    :effect (and (AtConf ?q2) (not (AtConf ?q1)))))"""
+
+STREAMS = """(define (stream roadmap)
+  (:stream sample-region :inputs (?r) :domain (Region ?r) :outputs (?q)
+    :certified (and (Conf ?q) (Contained ?q ?r)))
+  (:stream connect :inputs (?q1 ?q2) :domain (and (Conf ?q1) (Conf ?q2))
+    :certified (Motion ?q1 ?q2)))"""
+
+REGIONS = {"env": (0.0, 1.0), "goal": (0.9, 1.0)}
+
+
+def roadmap(seed: int = 0, reach: float = 0.2, streams: str = STREAMS) -> PDDLProblem:
+    """A point on [0, 1] from 0 into [0.9, 1]; ``connect`` links samples at most ``reach``
+    apart, so a path needs a chain of five or more samples that only the test links."""
+    rng = np.random.default_rng(seed)
+
+    def sample(region):
+        low, high = REGIONS[region]
+        while True:
+            yield (round(float(rng.uniform(low, high)), 4),)
+
+    init = [("Conf", 0.0), ("AtConf", 0.0), ("Region", "env"), ("Region", "goal")]
+    return PDDLProblem(DOMAIN, {"env": "env", "goal": "goal"}, streams,
+                       {"sample-region": from_gen_fn(sample),
+                        "connect": from_test(lambda a, b: abs(a - b) <= reach)},
+                       init, ("In", "goal"))
+
+
+def test_exhaustive_grows_the_roadmap_until_a_path_exists():
+    solution = coast_z3.solve(roadmap(0), method="exhaustive", max_time=60)
+    assert solution.plan is not None, solution.stats["reason"]
+    assert solution.stats["refinement_failures"] == 0
+    steps = [args for _, args in solution.plan]
+    assert steps[0][0] == 0.0 and steps[-1][1] >= 0.9
+    assert all(abs(a - b) <= 0.2 for a, b in steps)  # every move is a tested edge
+    assert all(b == c for (_, b), (c, _) in zip(steps, steps[1:]))  # a connected path
+
+
+def test_plan_first_cannot_guess_the_chain():
+    """Why the method exists: the same problem is a refinement failure after another for a
+    plan-first method (each optimistic chain needs all its samples near each other)."""
+    solution = coast_z3.solve(roadmap(0), method="incremental", max_time=30,
+                              max_refinement_failures=20)
+    assert solution.plan is None and solution.stats["refinement_failures"] >= 20
+
+
+def test_pddlstreams_incremental_algorithm_is_exhaustive():
+    from coast_z3.compat.pddlstream.algorithms.incremental import solve_incremental
+
+    solution = solve_incremental(roadmap(1), max_time=60)
+    assert solution.plan is not None
+    assert solution.stats["method"] == "exhaustive"
+
+
+def test_a_fluent_stream_is_refused():
+    fluent = STREAMS.replace(":certified (Motion ?q1 ?q2)",
+                             ":fluents (AtConf) :certified (Motion ?q1 ?q2)")
+    with pytest.raises(OptionError, match="fluent"):
+        coast_z3.solve(roadmap(0, streams=fluent), method="exhaustive", max_time=10)
+
+
+def test_an_unreachable_goal_is_unsolvable_once_every_instance_is_done():
+    """A finite roadmap (a test-only stream over fixed confs): when every instance has given
+    all it can and no plan exists, the run ends as unsolvable instead of waiting for the
+    time limit."""
+    streams = """(define (stream fixed)
+      (:stream connect :inputs (?q1 ?q2) :domain (and (Conf ?q1) (Conf ?q2))
+        :certified (Motion ?q1 ?q2)))"""
+    init = [("Conf", 0.0), ("AtConf", 0.0), ("Conf", 0.5), ("Conf", 0.95),
+            ("Contained", 0.95, "goal"), ("Region", "goal")]
+    problem = PDDLProblem(DOMAIN, {"goal": "goal"}, streams,
+                          {"connect": from_test(lambda a, b: abs(a - b) <= 0.2)},
+                          init, ("In", "goal"))
+    solution = coast_z3.solve(problem, method="exhaustive", max_time=60)
+    assert solution.plan is None and solution.stats["status"] == "unsolvable"
