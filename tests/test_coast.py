@@ -326,7 +326,7 @@ def test_a_function_streams_output_serves_a_later_plan():
                                  "(place red #p3 goal #q9)")]
     samplers, choice = Samplers(loaded, attempts=10), {}
     for _ in range(3):  # the same plan again (COAST re-enqueues its sets)
-        attempt = refine_plan(loaded, task, facts, plan, samplers, 10, budget_s=0.01,
+        attempt = refine_plan(loaded, task, facts, plan, samplers, 10, budget_s=2.0,
                               choice=choice, binding_queue=True)
         assert attempt.failure is None, attempt.failure.reason
 

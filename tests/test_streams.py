@@ -242,3 +242,20 @@ def test_an_error_in_a_stream_file_read_with_read_names_that_file(tmp_path):
     problem = PDDLProblem(toy.DOMAIN, {}, read(str(path)), {}, [], ("HandEmpty",))
     with pytest.raises(StreamError, match=r"^mini_stream\.pddl:3:5: "):
         solve(problem)
+
+
+def test_a_cut_instantiation_says_so(caplog):
+    """At ``max_results`` the instantiation stops mid-level; before, nothing said so and a
+    plan needing the rest of the level was reported as "the task is unsolvable" (PDDLStream's
+    kitchen example: 11775 results at level 3 against a cap of 5000)."""
+    from coast_z3.domains import toy
+    from coast_z3.streams.optimistic import instantiate
+    from coast_z3.streams.problem import load
+
+    loaded = load(toy.problem(4, 0))
+    whole = instantiate(loaded.streams, loaded.init, loaded.session, 3)
+    assert not whole.truncated
+    with caplog.at_level("WARNING", logger="coast_z3.streams.optimistic"):
+        cut = instantiate(loaded.streams, loaded.init, loaded.session, 3, max_results=10)
+    assert cut.truncated and len(cut.results) < len(whole.results)
+    assert "stopped at" in caplog.text

@@ -10,6 +10,7 @@ dependency order. Sampling these, in order, is what refinement does.
 
 from __future__ import annotations
 
+import logging
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -29,6 +30,8 @@ from ..pddl.model import (
 )
 from .parser import StreamDecl, StreamPDDL
 from .session import Session
+
+LOG = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +59,7 @@ class OptimisticFacts:
     results: tuple[StreamResult, ...]
     facts: frozenset[Atom]  # initial facts and every certified fact
     certified_by: dict[Atom, StreamResult]
+    truncated: bool = False  # stopped at ``max_results``: a level is incomplete
 
 
 def _substitute(atom: Atom, binding: dict[str, str]) -> Atom:
@@ -101,8 +105,14 @@ def rule_streams(streams: StreamPDDL) -> tuple[StreamDecl, ...]:
                             rule.line) for i, rule in enumerate(streams.rules))
 
 
+#: optimistic results one instantiation makes at most. PDDLStream's kitchen example needs
+#: 11775 at its third level (a fluent motion stream over every pair of gripper poses); at
+#: 5000 the level was cut short and the task had no plan
+MAX_RESULTS = 20000
+
+
 def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
-                max_level: int = 3, max_results: int = 5000,
+                max_level: int = 3, max_results: int = MAX_RESULTS,
                 copies: dict[tuple[str, tuple[str, ...]], int] | None = None,
                 names: dict[tuple[str, tuple[str, ...], int], tuple[str, ...]] | None = None,
                 exclude: frozenset[Atom] = frozenset()) -> OptimisticFacts:
@@ -159,7 +169,10 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                     certified_by[atom] = result
         results.extend(new_results)
         if len(results) >= max_results:
-            break
+            LOG.warning("the optimistic instantiation stopped at %d results in level %d of "
+                        "%d: the rest of that level is missing, and a plan that needs it "
+                        "cannot be found", len(results), level + 1, max_level)
+            return OptimisticFacts(tuple(results), frozenset(facts), certified_by, True)
     return OptimisticFacts(tuple(results), frozenset(facts), certified_by)
 
 

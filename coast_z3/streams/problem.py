@@ -28,7 +28,7 @@ from ..pddl.model import (
 from ..pddl.parser import parse_domain
 from .language import PDDLProblem
 from .optimistic import OptimisticFacts, instantiate
-from .parser import StreamPDDL, parse_stream_pddl
+from .parser import StreamDecl, StreamPDDL, parse_stream_pddl
 from .session import Session
 
 LOG = logging.getLogger(__name__)
@@ -165,6 +165,92 @@ def externalize_predicates(domain: Domain, streams: StreamPDDL, stream_map: dict
     return new_domain, replace(streams, streams=streams.streams + tests, predicates=()), new_map
 
 
+#: the prefix of a stream-certified fact whose stream's domain reads a fluent (see below)
+EXOGENOUS = "exo-"
+
+
+def _effect_predicates(effect) -> set[str]:
+    """The predicates an effect adds or deletes (inside conditional and universal ones)."""
+    from ..pddl.model import Add, AndEffect, Delete, ForAllEffect, When
+
+    if isinstance(effect, (Add, Delete)):
+        return {effect.atom.predicate}
+    if isinstance(effect, (When, ForAllEffect)):
+        return _effect_predicates(effect.effect)
+    if isinstance(effect, AndEffect):
+        return set().union(*(_effect_predicates(e) for e in effect.effects))
+    return set()
+
+
+def exogenous_axioms(domain: Domain, streams: StreamPDDL, init: Sequence[Atom] = ()
+                     ) -> tuple[Domain, StreamPDDL]:
+    """Streams whose ``:domain`` reads a fluent, as PDDLStream's exogenous axioms.
+
+    A stream's domain normally holds of static facts; one such as ``inv-kin`` over ``(Pose
+    ?p) (Observable ?p)``, where an action makes ``Observable`` true, can only be instantiated
+    once the plan has made it true. PDDLStream compiles it into an axiom, and so do we: the
+    stream is instantiated on its static domain atoms, each certified fact ``(Kin ?q ?p)``
+    becomes ``(exo-Kin ?q ?p)``, and ``Kin`` becomes a derived predicate, ``(Kin ?q ?p)`` when
+    ``(exo-Kin ?q ?p)`` and the fluent domain atoms hold. A certified predicate that is also
+    in the initial facts, an action's effect or another stream's certified facts stays as
+    it was (it cannot be derived: it holds of the optimistic output whatever the fluents)."""
+    from dataclasses import replace
+
+    from ..pddl.model import And, Axiom, Predicate
+
+    fluent = set().union(*(_effect_predicates(a.effect) for a in domain.actions)) \
+        if domain.actions else set()
+    derived = {x.name for x in domain.axioms}
+    readers = [s for s in streams.streams if any(a.predicate in fluent for a in s.domain)]
+    if not readers:
+        return domain, streams
+    in_init = {a.predicate for a in init}
+    certified_by: dict[str, list[str]] = {}
+    for s in (*streams.streams, *streams.rules):
+        for a in s.certified:
+            certified_by.setdefault(a.predicate, []).append(getattr(s, "name", ":rule"))
+
+    def derivable(stream: StreamDecl, atom: Atom) -> bool:
+        variables = [a for a in atom.args if a.startswith("?")]
+        return (atom.predicate not in fluent | in_init | derived
+                and certified_by.get(atom.predicate) == [stream.name]
+                and len(set(variables)) == len(atom.args))
+
+    compiled = [s for s in readers if any(derivable(s, a) for a in s.certified)]
+    if not compiled:
+        return domain, streams
+    declared = {p.name: p for p in domain.predicates}
+    predicates = list(domain.predicates)
+    axioms = list(domain.axioms)
+    renamed: dict[str, StreamDecl] = {}
+    for stream in compiled:
+        static = tuple(a for a in stream.domain if a.predicate not in fluent)
+        reads = tuple(a for a in stream.domain if a.predicate in fluent)
+        certified = []
+        for atom in stream.certified:
+            if not derivable(stream, atom):
+                # also a basic fact elsewhere (a new object's type, say): it stays as it
+                # is, true of the optimistic output whatever the fluents
+                certified.append(atom)
+                continue
+            name = EXOGENOUS + atom.predicate
+            certified.append(Atom(name, atom.args))
+            if name not in declared:
+                declared[name] = Predicate(name, tuple(TypedName(f"?x{i}")
+                                                       for i in range(len(atom.args))))
+                predicates.append(declared[name])
+            # its axiom: the certified fact and the fluents the stream's domain reads
+            axioms.append(Axiom(atom.predicate, tuple(TypedName(v) for v in atom.args),
+                                And((Atom(name, atom.args), *reads))))
+        renamed[stream.name] = replace(stream, domain=static, certified=tuple(certified))
+    LOG.info("streams reading fluents compiled into axioms: %s", ", ".join(renamed))
+    requirements = tuple(dict.fromkeys(domain.requirements + (":derived-predicates",)))
+    new_domain = replace(domain, requirements=requirements, predicates=tuple(predicates),
+                         axioms=tuple(axioms))
+    return new_domain, replace(streams, streams=tuple(renamed.get(s.name, s)
+                                                      for s in streams.streams))
+
+
 def _numeric(fact: Sequence[Any], session: Session) -> tuple[FunctionTerm, float] | None:
     """``('=', (function, args...), value)`` as a function value (None for a fact that is not
     one). PDDLStream reads these as function values, never as objects or atoms."""
@@ -271,6 +357,7 @@ def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None
         LOG.warning("init facts over predicates the domain does not declare are ignored: %s",
                     ", ".join(unknown))
         facts = [a for a in facts if a.predicate in known]
+    domain, streams = exogenous_axioms(domain, streams, facts)
     init = frozenset(facts)
     goal = formula(problem.goal, session)
     return LoadedProblem(domain, streams, stream_map, init, goal, session, numeric)
