@@ -21,10 +21,9 @@ meets Fast Downward, so the short plans keep the SAT planners' speed.
 from __future__ import annotations
 
 import importlib.util
+import time
 from dataclasses import replace
 from typing import Any
-
-import time
 
 from ..constraints.model import ConstraintSet
 from ..errors import CoastZ3Error
