@@ -399,7 +399,7 @@ def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
                                "vlm-only), not incremental")
         method = args.method
         try:
-            solution = solve_with_vlm(args.domain, index, method, provider, config,
+            solution = solve_with_vlm(bundled.context(index), method, provider, config,
                                       planner=args.planner, constraints_file=args.constraints,
                                       seed=args.seed, max_time=max_time,
                                       feedback_size=feedback_size,
@@ -487,11 +487,11 @@ def cmd_infer(args: argparse.Namespace) -> int:
     from .vlm.base import ProviderError
     from .vlm.run import infer_constraints
 
-    index = get_domain(args.domain).check_index(_index(args))
+    example = get_domain(args.domain).context(_index(args))
     provider, config = _provider(args)
     start = time.perf_counter()
     try:
-        result = infer_constraints(args.domain, index, provider, config, out=args.out,
+        result = infer_constraints(example, provider, config, out=args.out,
                                    transcript=args.transcript)
     except ProviderError as error:
         _emit(args, {"status": "error", "reason": f"VLM call failed: {error}",

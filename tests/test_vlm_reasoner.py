@@ -7,6 +7,7 @@ from __future__ import annotations
 import pytest
 
 from coast_z3.domains import toy
+from coast_z3.domains.registry import get_domain
 from coast_z3.refine.solve import solve
 from coast_z3.vlm.base import Message
 from coast_z3.vlm.context import context_for
@@ -167,6 +168,7 @@ def test_constraints_persist_across_problems_of_a_domain():
     provider = ScriptedProvider([ANALYSIS, GOOD])
     reasoner = VisualReasoner(provider, context_for("toy", 0))
     for index in (0, 5, 10):
-        solution = solve_with_vlm("toy", index, "viz-coast", provider, reasoner=reasoner)
+        solution = solve_with_vlm(get_domain("toy").context(index), "viz-coast", provider,
+                                  reasoner=reasoner)
         assert solution.plan is not None and solution.stats["refinement_failures"] == 0
     assert len(provider.calls) == 2  # prompted once, on the first problem

@@ -18,6 +18,7 @@ from typing import Protocol
 
 from ..errors import CoastZ3Error
 from ..streams.language import PDDLProblem
+from .context import ProblemContext
 
 
 class ExecutionResult(Protocol):
@@ -50,6 +51,13 @@ class BundledDomain:
             raise CoastZ3Error(f"the {self.name} benchmark set has problems 0 to "
                                f"{self.size - 1}, not {index}")
         return index
+
+    def context(self, index: int) -> ProblemContext:
+        """Problem ``index`` with its picture, description and grasp specification: what the
+        VLM layer is given (:mod:`coast_z3.domains.context`)."""
+        self.check_index(index)
+        return ProblemContext(self.problem(index), self.render_png(index), self.describe(index),
+                              self.grasp_specification, self.name, index)
 
 
 def _toy() -> BundledDomain:

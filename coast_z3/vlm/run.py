@@ -2,10 +2,12 @@
 
 ``make_provider`` turns command-line style options into a provider and its settings;
 ``infer_constraints`` runs the two steps (and the debug turns) and writes the accepted file;
-``solve_with_vlm`` runs one problem of a bundled domain with ``viz-coast`` (the reasoner as
-the loop's feedback), ``no-feedback`` (the same, fresh conversations) or ``vlm-only``. A
-reasoner passed in is reused: its constraints persist across problems of a domain, as in the
-paper (prompted once on the first problem, the file reused on the rest).
+``solve_with_vlm`` runs one problem with ``viz-coast`` (the reasoner as the loop's feedback),
+``no-feedback`` (the same, fresh conversations) or ``vlm-only``. Both take the problem as a
+:class:`~coast_z3.domains.context.ProblemContext`, which any domain gives (a registered one:
+``get_domain(name).context(index)``). A reasoner passed in is reused: its constraints persist
+across problems of a domain, as in the paper (prompted once on the first problem, the file
+reused on the rest).
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from ..constraints.loader import load_constraints
-from ..domains.registry import get_domain
+from ..domains.context import ProblemContext
 from ..errors import CoastZ3Error, SourceError
 from ..refine.defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_TIME_S
+from ..refine.result import RefinementStatus
 from ..refine.solve import solve
 from ..streams.language import INF, Certificate, Solution
 from ..streams.problem import load, named_problem
@@ -33,7 +36,7 @@ from .base import (
     create_provider,
 )
 from .baselines import solve_vlm_only
-from .context import context_for
+from .context import reasoning_context
 from .reasoner import ReasonerLimits, VisualReasoner
 from .transcript import Transcript
 
@@ -86,17 +89,18 @@ class InferResult:
     transcript: str | None
 
 
-def infer_constraints(domain: str, index: int, provider: VLMProvider, config: VLMConfig, *,
+def infer_constraints(example: ProblemContext, provider: VLMProvider, config: VLMConfig, *,
                       out: str | os.PathLike, transcript: str | os.PathLike | None = None,
                       limits: ReasonerLimits | None = None) -> InferResult:
-    """Steps 1 and 2 (plus debug turns) on problem ``index``; the accepted file goes to
+    """Steps 1 and 2 (plus debug turns) on the problem ``example``; the accepted file goes to
     ``out``, the transcript to ``transcript`` (default ``<out>.transcript.jsonl``) and every
     version to ``<out>.versions/``."""
     out = Path(out)
     log_path = Path(transcript) if transcript else out.with_name(out.name + ".transcript.jsonl")
-    context = context_for(domain, index)
+    context = reasoning_context(example)
     with Transcript(log_path) as record:
-        record.write("start", run={"command": "infer", "domain": domain, "problem": index,
+        record.write("start", run={"command": "infer", "domain": example.domain,
+                                   "problem": example.name,
                                    "provider": provider.name, "config": config.public()})
         reasoner = VisualReasoner(provider, context, config, transcript=record,
                                   out_dir=out.with_name(out.name + ".versions"), limits=limits)
@@ -108,7 +112,7 @@ def infer_constraints(domain: str, index: int, provider: VLMProvider, config: VL
                        str(out) if constraints is not None else None, str(log_path))
 
 
-def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider | None,
+def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider | None,
                    config: VLMConfig | None = None, *, planner: str = "auto",
                    constraints_file: str | os.PathLike | None = None, seed: int = 0,
                    max_time: float = DEFAULT_MAX_TIME_S,
@@ -116,26 +120,26 @@ def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider |
                    transcript: str | os.PathLike | None = None,
                    reasoner: VisualReasoner | None = None,
                    limits: ReasonerLimits | None = None) -> Solution:
-    """One problem of a bundled domain with a VLM method; ``stats['prompting_time_s']`` is
-    the time spent waiting for the model, kept apart from planning time."""
+    """The problem ``example`` with a VLM method; ``stats['prompting_time_s']`` is the time
+    spent waiting for the model, kept apart from planning time."""
     if method not in VLM_METHODS:
         raise CoastZ3Error(f"unknown VLM method {method!r}; available: {', '.join(VLM_METHODS)}")
-    bundled = get_domain(domain)
-    problem = bundled.problem(bundled.check_index(index))
+    problem, index = example.problem, example.name
     record = Transcript(transcript) if transcript else None
     try:
         if record is not None:
-            record.write("start", run={"command": "solve", "domain": domain, "problem": index,
+            record.write("start", run={"command": "solve", "domain": example.domain,
+                                       "problem": index,
                                        "method": method, "planner": planner,
                                        "provider": getattr(provider, "name", None)})
         if method == "vlm-only":
             if provider is None:
                 raise ProviderConfigError("vlm-only needs a VLM provider (--provider)")
-            return solve_vlm_only(problem, context_for(domain, index), provider, config,
+            return solve_vlm_only(problem, reasoning_context(example), provider, config,
                                   transcript=record, max_time=max_time, seed=seed,
                                   fresh_conversations=False)
         if reasoner is None and provider is not None:
-            reasoner = VisualReasoner(provider, context_for(domain, index), config,
+            reasoner = VisualReasoner(provider, reasoning_context(example), config,
                                       transcript=record, limits=limits,
                                       fresh_conversations=method == "no-feedback")
         constraints = None
@@ -152,7 +156,8 @@ def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider |
             if constraints is None:
                 stats = {"method": method, "planner": planner, "refinement_failures": 0,
                          "planning_time_s": 0.0, "sampling_time_s": 0.0, "planner_calls": 0,
-                         "constraints_learned": 0, "status": "error",
+                         "constraints_learned": 0,
+                         "status": RefinementStatus.ERROR.json_status,
                          "reason": "the VLM wrote no usable constraints file ("
                                    f"{reasoner.talk.exhausted or 'debug attempts exhausted'})",
                          "prompting_time_s": reasoner.talk.prompting_time_s,
