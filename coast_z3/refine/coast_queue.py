@@ -117,7 +117,7 @@ class CoastQueue:
         growing the timesteps while the planner finds no plan that short."""
         tasks, horizon, lifted = self.tasks, self.horizon, self.lifted
         while True:
-            task = tasks.get(blocks)
+            task: Any = tasks.get(blocks)  # a ground task, or (domain, problem) for FD
             if task is None:
                 if self.encoding == "timesteps":
                     horizon[blocks] = max(steps_needed(blocks), horizon.get(blocks)

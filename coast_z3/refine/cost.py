@@ -59,6 +59,7 @@ def plan_cost(loaded: LoadedProblem, plan: list[Action]) -> float:
     total = 0.0
     for step in plan:
         action = loaded.domain.action(step.name)
+        assert action is not None  # a refined plan has the domain's own actions
         binding = dict(zip((p.name for p in action.parameters), step.args))
         if not uses_costs:
             total += 1.0

@@ -77,6 +77,7 @@ class Method(Protocol):
 
     def reset(self) -> None:
         """The loop went back to the constraints it started with."""
+        return None
 
     def feedback_stats(self) -> FeedbackStats | None:
         """The constraint writer's calls, for the stats (None: the method has none)."""

@@ -42,6 +42,7 @@ def check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
     numeric: dict[FunctionTerm, float] = {FunctionTerm("total-cost"): 0.0}
     for name, args in steps:  # cost terms on real values, for the validator's arithmetic
         action = loaded.domain.action(name)
+        assert action is not None  # a refined plan has the domain's own actions
         binding = dict(zip((p.name for p in action.parameters), args))
         for amount in cost_amounts(action):
             if isinstance(amount, FunctionTerm):

@@ -28,7 +28,7 @@ from ..streams.optimistic import OptimisticFacts
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .defaults import DEFAULT_ATTEMPTS, DEFAULT_MAX_FAILURES, DEFAULT_MAX_LEVEL, DEFAULT_MAX_TIME_S
 from .phases import PhaseClock
-from .refinement import PlanRefinement, refine_plan
+from .refinement import PlanRefinement, RefinementFailure, refine_plan
 from .result import (
     CoastStats,
     FeedbackStats,
@@ -92,7 +92,7 @@ class RefinementRun:
         self.attempts = attempts
         self.max_level = max_level
         self.samplers = Samplers(loaded, attempts, fail_fast, self.deadline)
-        self.failures: list = []  # RefinementFailure, in the order met
+        self.failures: list[RefinementFailure] = []  # in the order met
         self.planner = planner
         self.planner_options = planner_options
         self.task_planner: Any = None
