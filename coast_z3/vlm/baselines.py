@@ -16,6 +16,7 @@ import time
 from typing import Any
 
 from ..refine.defaults import DEFAULT_MAX_TIME_S
+from ..refine.result import RefinementStatus
 from ..streams.language import INF, Certificate, PDDLProblem, Solution
 from ..streams.problem import load, problem_pddl
 from .base import ProviderError, VLMConfig, VLMProvider
@@ -45,16 +46,16 @@ def solve_vlm_only(problem: PDDLProblem, context: ReasoningContext, provider: VL
                    grasp_specification=context.grasp_specification)
     failures = 0
     outcomes: list[str] = []
-    status, reason = "unsolvable", "no plan"
+    status, reason = RefinementStatus.UNSOLVABLE, "no plan"
     prompt, stage, images = first, "plan", (context.image,)
     while True:
         if time.monotonic() > deadline:
-            status, reason = "timeout", f"time limit of {max_time} s reached"
+            status, reason = RefinementStatus.TIMEOUT, f"time limit of {max_time} s reached"
             break
         try:
             reply = talk.ask(prompt, stage, images)
         except ProviderError as error:
-            status, reason = "error", f"VLM call failed: {error}"
+            status, reason = RefinementStatus.ERROR, f"VLM call failed: {error}"
             break
         if reply is None:
             reason = f"{talk.exhausted}; last outcome: {outcomes[-1] if outcomes else 'none'}"
@@ -65,7 +66,8 @@ def solve_vlm_only(problem: PDDLProblem, context: ReasoningContext, provider: VL
         talk.event("plan outcome", status=outcome.status, reason=outcome.reason)
         if outcome.status == "solved":
             stats = _stats(talk, refiner, failures, outcomes, start)
-            stats.update(status="solved", reason=outcome.reason, preimage=outcome.preimage)
+            stats.update(status=RefinementStatus.SOLVED.json_status, reason=outcome.reason,
+                         preimage=outcome.preimage)
             facts = [tuple(f) for f in problem.init] + list(outcome.preimage or [])
             return Solution(outcome.plan, float(len(outcome.plan)),
                             Certificate(facts, list(outcome.preimage or [])), stats)
@@ -81,7 +83,7 @@ def solve_vlm_only(problem: PDDLProblem, context: ReasoningContext, provider: VL
         else:
             prompt, stage, images = render("plan_feedback", feedback=feedback), "feedback", ()
     stats = _stats(talk, refiner, failures, outcomes, start)
-    stats.update(status=status, reason=reason)
+    stats.update(status=status.json_status, reason=reason)
     return Solution(None, INF, Certificate([], []), stats)
 
 
