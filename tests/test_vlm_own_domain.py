@@ -48,6 +48,14 @@ def problem(index: int) -> PDDLProblem:
                        Or(("Placed", "box", SLOTS["small"]), ("Placed", "box", SLOTS["large"])))
 
 
+RENDERS: list[int] = []
+
+
+def render(index: int) -> bytes:
+    RENDERS.append(index)
+    return png(index)
+
+
 def png(index: int) -> bytes:
     del index
     out = BytesIO()
@@ -63,9 +71,11 @@ def describe(index: int) -> str:
 def test_infer_and_viz_coast_on_a_registered_domain_of_our_own(tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "_FACTORIES", dict(registry._FACTORIES))
     register_domain("slots", lambda: BundledDomain(
-        "slots", "a box into one of two slots", 1, problem, png, describe,
+        "slots", "a box into one of two slots", 1, problem, render, describe,
         "grasp the box from above", reference_constraints=""))
+    RENDERS.clear()
     example = get_domain("slots").context(0)
+    assert RENDERS == []  # rendered only when a reasoner needs the picture
     provider = ScriptedProvider(["The small slot is narrower than the box.", FILE])
     inferred = infer_constraints(example, provider, VLMConfig(), out=tmp_path / "slots.py")
     assert inferred.constraints.ids() == ["small-too-narrow"]
@@ -77,10 +87,12 @@ def test_infer_and_viz_coast_on_a_registered_domain_of_our_own(tmp_path, monkeyp
     assert solution.plan is not None, solution.stats["reason"]
     assert solution.stats["refinement_failures"] == 0
     assert solution.plan[0].args[2] == SLOTS["large"]
+    assert RENDERS == [0]  # the file was given: no second picture
 
 
 def test_an_unregistered_domain_gives_its_context_directly():
-    example = ProblemContext(problem(0), png(0), describe(0), "from above", "slots", "only")
+    example = ProblemContext(problem(0), lambda: png(0), lambda: describe(0), "from above",
+                             "slots", "only")
     provider = ScriptedProvider(["analysis", FILE])
     solution = solve_with_vlm(example, "viz-coast", provider, max_time=60)
     assert solution.plan is not None and solution.stats["refinement_failures"] == 0

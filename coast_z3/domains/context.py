@@ -9,6 +9,7 @@ own domain works the same as a bundled one: a registered domain gives it with
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..streams.language import PDDLProblem
@@ -16,9 +17,13 @@ from ..streams.language import PDDLProblem
 
 @dataclass(frozen=True, slots=True)
 class ProblemContext:
+    """The picture and the description are functions, called only when the VLM layer builds
+    its inputs: a Shelf scene takes a PyBullet world and a second to render, which a run that
+    reuses a reasoner's file across problems never needs."""
+
     problem: PDDLProblem
-    image_png: bytes  # the rendered scene (PNG)
-    description: str  # the scene's geometry in words
+    render_png: Callable[[], bytes]  # the rendered scene (PNG)
+    describe: Callable[[], str]  # the scene's geometry in words
     grasp_specification: str
     #: how transcripts and prompts name it: the domain and the problem (an index or a name)
     domain: str = "problem"

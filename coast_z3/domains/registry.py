@@ -56,8 +56,10 @@ class BundledDomain:
         """Problem ``index`` with its picture, description and grasp specification: what the
         VLM layer is given (:mod:`coast_z3.domains.context`)."""
         self.check_index(index)
-        return ProblemContext(self.problem(index), self.render_png(index), self.describe(index),
-                              self.grasp_specification, self.name, index)
+        render_png, describe = self.render_png, self.describe
+        return ProblemContext(self.problem(index), lambda: render_png(index),
+                              lambda: describe(index), self.grasp_specification, self.name,
+                              index)
 
 
 def _toy() -> BundledDomain:

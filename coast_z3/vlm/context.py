@@ -40,8 +40,8 @@ def reasoning_context(example: ProblemContext) -> ReasoningContext:
     loaded = load(example.problem)
     return ReasoningContext(
         example.domain, example.name, example.problem.domain_pddl.strip(),
-        problem_pddl(loaded, f"problem-{example.name}"), Image(example.image_png),
-        example.description, example.grasp_specification,
+        problem_pddl(loaded, f"problem-{example.name}"), Image(example.render_png()),
+        example.describe(), example.grasp_specification,
         template("example_constraints").strip(), loaded.domain, named_problem(loaded))
 
 
