@@ -96,9 +96,11 @@ def test_the_phase_times_sum_to_the_total(method, tmp_path):
     s = solve(toy.problem(4, 0), method=method, seed=0, max_time=60, **extra).stats
     phases = sum(s[f"{name}_time_s"] for name in PHASES)
     assert all(s[f"{name}_time_s"] >= 0 for name in PHASES)
-    # 5 % (the bound), or 5 ms on a machine so loaded that the loop's own few lines
-    # between phases are preempted
-    assert abs(s["total_time_s"] - phases) <= max(0.05 * s["total_time_s"], 0.005)
+    # every second is booked: the phases and the rest add up to the total exactly, and the
+    # rest (the loop's own few lines between phases) is within the 5 %, or 25 ms on
+    # a machine so loaded that those lines are preempted (8 ms seen at load 9)
+    assert abs(phases + s["other_time_s"] - s["total_time_s"]) < 1e-3
+    assert abs(s["total_time_s"] - phases) <= max(0.05 * s["total_time_s"], 0.025)
     assert s["planning_time_s"] > 0 and s["grounding_time_s"] > 0 and s["load_time_s"] > 0
     if method == "viz-coast":
         assert s["constraints_time_s"] > 0
