@@ -122,6 +122,11 @@ class GroundingError(CoastZ3Error):
     """The task cannot be grounded (for example a cost function without a value in ``:init``)."""
 
 
+class GroundingTimeout(CoastZ3Error, TimeoutError):
+    """Grounding ran past the deadline it was given (checked between batches of candidate
+    bindings). Not a :class:`GroundingError`: the task may be fine, the time was short."""
+
+
 class PlannerError(CoastZ3Error):
     """A task planner backend could not run (missing binary, unsupported feature, bad option)."""
 

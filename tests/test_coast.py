@@ -300,3 +300,31 @@ def test_a_planner_error_ends_coast_at_once(monkeypatch):
     result = coast.refine_coast(load(toy.benchmark_problem(0)), "z3", max_time=30)
     assert result.status == "error" and "the solver crashed" in result.reason
     assert Broken.calls == 1 and "timestep_growths" not in result.stats
+
+
+def test_coast_stops_grounding_a_timestep_rewrite_at_its_time_limit():
+    """Grounding the rewrite of 256 timesteps takes ~50 s here (one relaxation round per
+    timestep); the grounder ignored COAST's deadline and the run overran its limit by that
+    much (coast+z3 on Shelf, #13). Now it stops between candidate batches: a timeout."""
+    import time
+
+    from coast_z3.domains import toy
+    from coast_z3.refine import coast
+    from coast_z3.streams.problem import load
+
+    start = time.monotonic()
+    result = coast.refine_coast(load(toy.benchmark_problem(5)), "pysat", max_time=1.0,
+                                timesteps=256)
+    assert result.status == "timeout", result.reason
+    assert "grounding" in result.reason
+    assert time.monotonic() - start < 15  # the limit and the optimistic task, not 50 s
+
+
+def test_coast_asks_the_backend_registry_whether_a_planner_plans_lifted():
+    from coast_z3.planners import LIFTED, backend_info, create_planner, lifted_solver
+
+    assert LIFTED in backend_info("fd").features and LIFTED in backend_info("fd-lama").features
+    assert LIFTED not in backend_info("pysat").features
+    assert lifted_solver("pysat", create_planner("pysat")) is None
+    fd = create_planner("fd")
+    assert lifted_solver("fd", fd) == fd.solve_lifted

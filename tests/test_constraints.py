@@ -21,7 +21,7 @@ from coast_z3.errors import PlannerError
 from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
 from coast_z3.planners import PlanStatus, create_planner, solve_task
 from coast_z3.planners.sat.constraint_clauses import at_most_k
-from coast_z3.planners.sat.encoding import _Vars
+from coast_z3.planners.sat.encoding import Vars
 
 BACKENDS = [("z3", "seq"), ("z3", "exists"), ("pysat", "seq"), ("pysat", "exists")]
 
@@ -297,7 +297,7 @@ def test_sequential_counter_is_exact():
     from pysat.solvers import Solver
 
     for n, k in [(3, 1), (4, 2), (5, 3), (6, 2)]:
-        vars_ = _Vars()
+        vars_ = Vars()
         lits = vars_.block(n)
         clauses = at_most_k(lits, k, vars_.new)
         for bits in itertools.product([0, 1], repeat=n):

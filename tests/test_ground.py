@@ -370,3 +370,31 @@ def test_a_universal_over_an_implied_conjunction_joins_its_static_guard(monkeypa
     free = problem.init + (Atom("cfree", ("b0", "p0", "b1", "p1")),)
     task = ground(domain, dataclasses.replace(problem, init=free))
     assert [a.args for a in task.actions if a.name == "place"] == [("b0", "p0")]
+
+
+def test_grounding_stops_at_its_deadline():
+    """A deadline is checked between batches of candidate bindings (COAST's timestep
+    rewrite of 256 timesteps takes ~50 s to ground here: it must not overrun a time limit)."""
+    from coast_z3.domains import toy
+    from coast_z3.errors import GroundingTimeout
+    from coast_z3.refine.coast import coast_rewrite
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.benchmark_problem(5))
+    problem, _ = optimistic_problem(loaded)
+    rewritten = coast_rewrite(loaded.domain, problem, [], timesteps=256)
+    start = time.monotonic()
+    with pytest.raises(GroundingTimeout, match="deadline"):
+        ground(*rewritten, deadline=start + 0.2)
+    assert time.monotonic() - start < 10
+    small = coast_rewrite(loaded.domain, problem, [], timesteps=4)
+    assert ground(*small, deadline=time.monotonic() + 60).actions  # in time: the task
+
+
+def test_each_grounding_pass_is_timed():
+    domain = parse_domain(FULL)
+    task = ground(domain, parse_problem(PROBLEM, domain))
+    times = task.stats.pass_times
+    assert list(times) == ["normalize", "relax", "instantiate", "prune", "index"]
+    assert all(t >= 0 for t in times.values())
+    assert sum(times.values()) <= task.stats.time_s + 1e-6

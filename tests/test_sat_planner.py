@@ -6,7 +6,7 @@ from conftest import SMALL_CASES, load_case
 from coast_z3.errors import PlannerError
 from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
 from coast_z3.planners import PlanStatus, create_planner
-from coast_z3.planners.sat.encoding import Encoding, _at_most_one, _Vars
+from coast_z3.planners.sat.encoding import Encoding, Vars, at_most_one
 from coast_z3.planners.sat.planner import horizons
 
 SOLVERS = ["z3", "pysat"]
@@ -192,9 +192,9 @@ def test_ladder_at_most_one_is_exact():
     from pysat.solvers import Solver
 
     for n in (2, 5, 6, 9):
-        vars_ = _Vars()
+        vars_ = Vars()
         lits = vars_.block(n)
-        clauses = _at_most_one(lits, vars_)
+        clauses = at_most_one(lits, vars_)
         for bits in product([0, 1], repeat=n):
             with Solver(name="cadical195", bootstrap_with=clauses) as solver:
                 assumptions = [v if b else -v for v, b in zip(lits, bits)]

@@ -10,6 +10,7 @@ from coast_z3.constraints import ConstraintBuilder, constraints_from_source
 from coast_z3.constraints.grounding import ConstraintGrounder, evaluate
 from coast_z3.domains import classical
 from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
+from coast_z3.pddl.formula import Lit, Or
 from coast_z3.pddl.invariants import mutex_groups
 from coast_z3.planners import PlanStatus
 from coast_z3.planners.sat.encoding import Encoding
@@ -126,8 +127,9 @@ def test_exactly_one_groups_rewrite_the_corridor_rule_equivalently():
     simple = [session.helper.simplify(x) for x in formulas]
     free = {f for f in range(task.num_facts) if task.facts[f].predicate == "free"}
     for x in simple:  # only "not free" literals are left
-        parts = x[1] if x[0] == "or" else (x,)
-        assert all(p[0] == "not" and p[1][1] in free for p in parts)
+        parts = x.parts if isinstance(x, Or) else (x,)
+        assert all(isinstance(p, Lit) and not p.positive and p.atom.fact in free
+                   for p in parts)
     rng = random.Random(0)
     state = task.initial_state()
     for _ in range(300):  # equivalent in every state of a random walk

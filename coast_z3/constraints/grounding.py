@@ -1,9 +1,9 @@
 """Ground a constraint set against a ground task: formulas over fact ids and action indices.
 
 The result is still solver-independent; the SAT planner turns it into guarded clauses step by
-step, and tests evaluate it against plans. A *formula* is ``True``, ``False``, a fact leaf
-``("f", fact_id, offset)`` (offset 1: the successor state) or ``("not", x)``, ``("and", xs)``,
-``("or", xs)``. Static atoms become constants here, and atoms the task can never reach are
+step, and tests evaluate it against plans. A *formula* is a :mod:`coast_z3.pddl.formula`
+formula whose atoms are :class:`~coast_z3.pddl.formula.StepFact` (a fact id, and offset 1 for
+the successor state). Static atoms become constants here, and atoms the task can never reach are
 ``False``, so a constraint over static geometry (``in-front``) costs nothing per step.
 """
 
@@ -15,6 +15,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from ..errors import ConstraintError
+from ..pddl.formula import Formula as _Formula
+from ..pddl.formula import Lit, StepFact, conjoin, disjoin, literals, negate
+from ..pddl.formula import evaluate as _evaluate
 from ..pddl.model import Atom, TypedName, bind_terms
 from ..pddl.task import GroundTask
 from .model import (
@@ -40,69 +43,23 @@ from .model import (
     free_variables,
 )
 
-Formula = bool | tuple
-
-
-def f_not(x: Formula) -> Formula:
-    if x is True or x is False:
-        return not x
-    if x[0] == "not":
-        return x[1]
-    return ("not", x)
-
-
-def f_and(items: list[Formula]) -> Formula:
-    out: list[Formula] = []
-    for x in items:
-        if x is False:
-            return False
-        if x is True:
-            continue
-        out.extend(x[1] if x[0] == "and" else (x,))
-    if not out:
-        return True
-    return out[0] if len(out) == 1 else ("and", tuple(out))
-
-
-def f_or(items: list[Formula]) -> Formula:
-    out: list[Formula] = []
-    for x in items:
-        if x is True:
-            return True
-        if x is False:
-            continue
-        out.extend(x[1] if x[0] == "or" else (x,))
-    if not out:
-        return False
-    return out[0] if len(out) == 1 else ("or", tuple(out))
+Formula = _Formula[StepFact]  # over facts of the current (offset 0) or next (1) state
 
 
 def facts_of(x: Formula, offset: int | None = None) -> set[int]:
     """Fact ids a formula reads (at ``offset`` only, when given)."""
-    if x is True or x is False:
-        return set()
-    if x[0] == "f":
-        return {x[1]} if offset is None or x[2] == offset else set()
-    if x[0] == "not":
-        return facts_of(x[1], offset)
-    return set().union(*(facts_of(y, offset) for y in x[1]))
+    return {lit.atom.fact for lit in literals(x) if offset is None or lit.atom.offset == offset}
 
 
 def evaluate(x: Formula, state: frozenset[int], successor: frozenset[int] | None = None) -> bool:
-    if x is True or x is False:
-        return x
-    tag = x[0]
-    if tag == "f":
-        if x[2] == 1:
+    def value(atom: StepFact) -> bool:
+        if atom.offset == 1:
             if successor is None:
                 raise ValueError("formula reads the successor state, none given")
-            return x[1] in successor
-        return x[1] in state
-    if tag == "not":
-        return not evaluate(x[1], state, successor)
-    if tag == "and":
-        return all(evaluate(y, state, successor) for y in x[1])
-    return any(evaluate(y, state, successor) for y in x[1])
+            return atom.fact in successor
+        return atom.fact in state
+
+    return _evaluate(x, value)
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,12 +135,12 @@ class ConstraintGrounder:
             atom = Atom(cond.predicate, tuple(binding.get(a, a) for a in cond.args))
             fact = self.task.fact_id(atom)
             if fact is not None:
-                return ("f", fact, offset)
+                return Lit(StepFact(fact, offset))
             return atom in self.task.static_atoms
         if isinstance(cond, EqualCond):
             return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
         if isinstance(cond, NotCond):
-            return f_not(self.condition(cond.body, binding, offset))
+            return negate(self.condition(cond.body, binding, offset))
         if isinstance(cond, NextCond):
             return self.condition(cond.body, binding, 1)
         if isinstance(cond, (AndCond, OrCond)):
@@ -194,14 +151,14 @@ class ConstraintGrounder:
                 if value is (not conjunction):
                     return value
                 items.append(value)
-            return f_and(items) if conjunction else f_or(items)
+            return conjoin(items) if conjunction else disjoin(items)
         if isinstance(cond, ExistsCond):
             if isinstance(cond.body, AndCond):
                 return self._exists_conjunction(cond, binding, offset)
-            return f_or([self.condition(cond.body, b, offset)
+            return disjoin([self.condition(cond.body, b, offset)
                          for b in self.bindings(cond.variables, binding)])
         if isinstance(cond, ForAllCond):
-            return f_and([self.condition(cond.body, b, offset)
+            return conjoin([self.condition(cond.body, b, offset)
                           for b in self.bindings(cond.variables, binding)])
         if isinstance(cond, ConstCond):
             return cond.value
@@ -236,7 +193,7 @@ class ConstraintGrounder:
                 if value is not True:
                     parts = parts + [value]
             if level == len(order):
-                alternatives.append(f_and(parts))
+                alternatives.append(conjoin(parts))
                 return alternatives[-1] is True
             variable = order[level]
             for obj in self.task.objects_of(variable.types):
@@ -248,7 +205,7 @@ class ConstraintGrounder:
 
         if expand(0, dict(binding), []):
             return True
-        return f_or(alternatives)
+        return disjoin(alternatives)
 
     def _is_static(self, cond: Cond) -> bool:
         return isinstance(cond, FactCond) and cond.predicate not in self.fluent_predicates
@@ -280,7 +237,7 @@ class ConstraintGrounder:
             formulas = []
             for binding in self.bindings(constraint.variables, {}):
                 value = self.condition(constraint.condition, binding)
-                formulas.append(f_not(value) if isinstance(constraint, Never) else value)
+                formulas.append(negate(value) if isinstance(constraint, Never) else value)
             return GroundInvariant(constraint.id, tuple(x for x in formulas if x is not True))
         if isinstance(constraint, (AtMost, AtLeast)):
             entries = []
@@ -308,5 +265,5 @@ def ground_constraints(constraints: ConstraintSet, task: GroundTask) -> list[Gro
 
 
 __all__ = ["Formula", "GroundBefore", "GroundConstraint", "GroundCount", "GroundForbid",
-           "GroundInvariant", "ConstraintGrounder", "evaluate", "facts_of", "f_and", "f_not",
-           "f_or", "ground_constraints"]
+           "GroundInvariant", "ConstraintGrounder", "StepFact", "evaluate", "facts_of",
+           "ground_constraints"]

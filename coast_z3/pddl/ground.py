@@ -15,7 +15,14 @@ Passes, each a function below:
 4. :class:`_Compiler` turns every ground formula into a conjunction of literals; a disjunction
    becomes an auxiliary derived fact with one axiom per disjunct (no DNF blow-up).
 5. :func:`_prune_constants` removes fluent atoms that are true initially and never deleted
-   (they are as good as static), then facts are indexed and the :class:`GroundTask` is built.
+   (they are as good as static), then :func:`_index` numbers the facts and builds the
+   :class:`GroundTask`.
+
+The passes hand each other named records (:class:`Reachability`, :class:`Instantiated`,
+:class:`Pruned`, with :class:`RawAction` / :class:`RawEffect` / :class:`RawRule` over atom
+keys); ground formulas are :mod:`coast_z3.pddl.formula`'s. The wall time of each pass is in
+``GroundTask.stats.pass_times`` (``normalize``, ``relax``, ``instantiate``, ``prune``,
+``index``), as Fast Downward's translator reports its passes.
 
 Derived predicates are stratified on the lifted domain (negation only on lower strata).
 """
@@ -25,10 +32,14 @@ from __future__ import annotations
 import itertools
 import time
 from collections import defaultdict
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
-from ..errors import GroundingError, PDDLSemanticError
+from ..errors import GroundingError, GroundingTimeout, PDDLSemanticError
+from .formula import And as FAnd
+from .formula import Formula, Lit, conjoin, disjoin
+from .formula import Or as FOr
 from .model import (
     OBJECT,
     Add,
@@ -65,8 +76,8 @@ from .task import (
 )
 
 Key = tuple[str, tuple[str, ...]]  # (predicate, args): the grounder's atom, cheaper than Atom
-# Ground formulas: True, False, ("lit", key, positive), ("and", parts), ("or", parts)
-Formula = object
+GroundFormula = Formula[Key]  # in negation normal form: literals under flattened and/or
+_DEADLINE_BATCH = 256  # candidates between two looks at the clock
 
 # --------------------------------------------------------------------------- normal form
 
@@ -271,9 +282,11 @@ def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Con
 
 
 class _Grounder:
-    def __init__(self, domain: Domain, problem: Problem) -> None:
+    def __init__(self, domain: Domain, problem: Problem,
+                 deadline: float | None = None) -> None:
         self.domain = domain
         self.problem = problem
+        self.deadline = deadline
         self.parents = domain.supertypes()
         self.objects: dict[str, tuple[str, ...]] = {}
         for obj in domain.constants + problem.objects:
@@ -496,7 +509,7 @@ class _Grounder:
         raise TypeError(f"not an NNF condition: {cond!r}")
 
     # ground formulas ----------------------------------------------------------------------
-    def instantiate(self, cond: Condition, binding: dict[str, str]) -> Formula:
+    def instantiate(self, cond: Condition, binding: dict[str, str]) -> GroundFormula:
         """The ground formula, simplified with static facts and reachability."""
         kind = type(cond)
         if kind is Atom or kind is Not and type(cond.operand) is Atom:
@@ -507,7 +520,7 @@ class _Grounder:
                 return (key in self.static_true) == positive
             if key not in self.reached:
                 return not positive
-            return ("lit", key, positive)
+            return Lit(key, positive)
         if kind is Not:  # negated equality
             inner = cond.operand
             return binding.get(inner.left, inner.left) != binding.get(inner.right, inner.right)
@@ -518,24 +531,26 @@ class _Grounder:
         if kind is Falsity:
             return False
         if kind is And:
-            return _conjoin(self.instantiate(c, binding) for c in cond.operands)
+            return conjoin(self.instantiate(c, binding) for c in cond.operands)
         if kind is Or:
-            return _disjoin(self.instantiate(c, binding) for c in cond.operands)
+            return disjoin(self.instantiate(c, binding) for c in cond.operands)
         if kind is ForAll:
-            return _conjoin(self.instantiate(cond.body, b)
-                            for b in self._universal(cond, binding))
+            return conjoin(self.instantiate(cond.body, b)
+                           for b in self._universal(cond, binding))
         if kind is Exists:
-            return _disjoin(self.instantiate(cond.body, b)
-                            for b in self._existential(cond, binding))
+            return disjoin(self.instantiate(cond.body, b)
+                           for b in self._existential(cond, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")
 
     # pass 2: relaxed reachability -----------------------------------------------------------
-    def relax(self) -> tuple[dict[int, dict[tuple[str, ...], dict[str, str]]], int, int]:
+    def relax(self) -> Reachability:
+        """Pass 2: the relaxed fixpoint, and the accepted bindings of every schema."""
         accepted: dict[int, dict[tuple[str, ...], dict[str, str]]] = defaultdict(dict)
         pending: list[tuple[_EffectEntry, dict[str, str]]] = []  # from earlier rounds
         added: list[tuple[_EffectEntry, dict[str, str]]] = []  # this round's
         rounds = 0
         candidates = 0
+        tried = 0  # bindings enumerated, accepted before or not: the work between two looks
         changed = True
         # semi-naive in the coarse: a schema is looked at again only when a predicate its
         # precondition reads got new atoms in the last round (a timestep rewrite needs one
@@ -550,6 +565,9 @@ class _Grounder:
                     continue
                 done = accepted[index]
                 for binding in self.bindings(schema):
+                    tried += 1
+                    if not tried % _DEADLINE_BATCH:
+                        self.check_deadline()
                     args = tuple(binding[p.name] for p in schema.parameters)
                     if args in done:
                         continue
@@ -570,6 +588,7 @@ class _Grounder:
                     still_pending.append((entry, binding))  # nothing it reads is new
                 else:
                     recheck.append((entry, binding))
+            self.check_deadline()
             for entry, binding in recheck:
                 fired_all = True
                 for inner in self._quantified(entry.variables, binding):
@@ -588,7 +607,12 @@ class _Grounder:
                     self.by_predicate[key[0]].append(key[1])
                     fresh.add(key[0])
                     changed = True
-        return accepted, rounds, candidates
+        return Reachability(accepted, rounds, candidates)
+
+    def check_deadline(self) -> None:
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise GroundingTimeout(f"grounding {self.problem.name!r} of domain "
+                                   f"{self.domain.name!r} ran past its deadline")
 
     def cost(self, schema: _Schema, binding: dict[str, str]) -> float:
         if not self.problem.uses_action_costs:
@@ -607,100 +631,172 @@ class _Grounder:
         return total
 
 
-def _conjoin(children) -> Formula:
-    parts: list = []
-    for child in children:
-        if child is False:
-            return False
-        if child is True:
-            continue
-        if child[0] == "and":
-            parts.extend(child[1])
-        else:
-            parts.append(child)
-    if not parts:
-        return True
-    parts = list(dict.fromkeys(parts))
-    return parts[0] if len(parts) == 1 else ("and", tuple(parts))
-
-
-def _disjoin(children) -> Formula:
-    parts: list = []
-    for child in children:
-        if child is True:
-            return True
-        if child is False:
-            continue
-        if child[0] == "or":
-            parts.extend(child[1])
-        else:
-            parts.append(child)
-    if not parts:
-        return False
-    parts = list(dict.fromkeys(parts))
-    return parts[0] if len(parts) == 1 else ("or", tuple(parts))
-
-
 # --------------------------------------------------------------------------- compilation
 
 
-_Literals = tuple[tuple[Key, ...], tuple[Key, ...]]  # (positive, negative)
+Literals = tuple[tuple[Key, ...], tuple[Key, ...]]  # (positive, negative)
+
+
+class RawRule(NamedTuple):
+    """An axiom rule over atom keys: ``head`` holds when ``pos`` hold and ``neg`` do not."""
+
+    head: Key
+    pos: tuple[Key, ...]
+    neg: tuple[Key, ...]
 
 
 class _Compiler:
     """Turns ground formulas into literal conjunctions, adding auxiliary axioms for ``or``."""
 
     def __init__(self) -> None:
-        self.aux: dict[Formula, Key] = {}
-        self.rules: list[tuple[Key, tuple[Key, ...], tuple[Key, ...]]] = []
+        self.aux: dict[GroundFormula, Key] = {}
+        self.rules: list[RawRule] = []
 
-    def literals(self, formula: Formula) -> _Literals:
+    def literals(self, formula: GroundFormula) -> Literals:
         """``formula`` must not be the constant False (the caller drops such parts)."""
         if formula is True:
             return (), ()
         pos: list[Key] = []
         neg: list[Key] = []
-        for part in (formula[1] if formula[0] == "and" else (formula,)):  # type: ignore[index]
-            if part[0] == "lit":
-                (pos if part[2] else neg).append(part[1])
-            else:  # a disjunction
+        for part in (formula.parts if type(formula) is FAnd else (formula,)):
+            if type(part) is Lit:
+                (pos if part.positive else neg).append(part.atom)
+            elif type(part) is FOr:
                 pos.append(self.disjunction(part))
+            else:  # the grounder's formulas are in negation normal form, flattened
+                raise TypeError(f"not a literal or a disjunction: {part!r}")
         return tuple(dict.fromkeys(pos)), tuple(dict.fromkeys(neg))
 
-    def disjunction(self, formula: Formula) -> Key:
+    def disjunction(self, formula: FOr[Key]) -> Key:
         key = self.aux.get(formula)
         if key is None:
             key = (f"{AUX_PREFIX}{len(self.aux)}", ())
             self.aux[formula] = key
-            for part in formula[1]:  # type: ignore[index]
+            for part in formula.parts:
                 pos, neg = self.literals(part)
-                self.rules.append((key, pos, neg))
+                self.rules.append(RawRule(key, pos, neg))
         return key
 
-    def rule(self, head: Key, formula: Formula) -> None:
+    def rule(self, head: Key, formula: GroundFormula) -> None:
         """Axiom rules for ``head :- formula`` (a top-level disjunction gives one rule each)."""
         if formula is False:
             return
-        parts = formula[1] if formula is not True and formula[0] == "or" else (formula,)
-        for part in parts:
+        for part in (formula.parts if type(formula) is FOr else (formula,)):
             pos, neg = self.literals(part)
-            self.rules.append((head, pos, neg))
+            self.rules.append(RawRule(head, pos, neg))
 
 
-# --------------------------------------------------------------------------- the pass
+# --------------------------------------------------------------------------- pass records
 
 
-def ground(domain: Domain, problem: Problem) -> GroundTask:
-    """Ground ``problem`` of ``domain`` into a :class:`GroundTask`."""
+class Reachability(NamedTuple):
+    """Pass 2's result: per schema index the accepted bindings (by argument tuple)."""
+
+    accepted: dict[int, dict[tuple[str, ...], dict[str, str]]]
+    rounds: int
+    candidates: int
+
+
+class RawEffect(NamedTuple):
+    """A conditional effect over atom keys (its condition compiled to literals)."""
+
+    condition: Literals
+    add: tuple[Key, ...]
+    delete: tuple[Key, ...]
+
+
+class RawAction(NamedTuple):
+    """A ground action over atom keys, before constant pruning and fact indexing."""
+
+    name: str
+    args: tuple[str, ...]
+    pre: Literals
+    add: tuple[Key, ...]
+    delete: tuple[Key, ...]
+    conditional: tuple[RawEffect, ...]
+    cost: float
+
+
+class Instantiated(NamedTuple):
+    """Passes 3 and 4's result: actions, axiom rules and goal as literals over atom keys."""
+
+    actions: tuple[RawAction, ...]
+    rules: tuple[RawRule, ...]
+    goal: Literals
+    aux: tuple[Key, ...]  # auxiliary facts, in creation order
+    false_aux: Key | None  # the auxiliary fact of the empty disjunction, if made
+
+
+class Pruned(NamedTuple):
+    """Pass 5's first half: :class:`Instantiated` without the constant atoms."""
+
+    actions: tuple[RawAction, ...]
+    rules: tuple[RawRule, ...]
+    goal: Literals
+    constant: frozenset[Key]  # fluent atoms true initially and never deleted
+    aux: tuple[Key, ...]  # auxiliary facts, in creation order
+
+
+class _PassClock:
+    """Wall time per grounding pass, in order (Fast Downward's translator reports its own
+    passes the same way), and the deadline shared by all of them."""
+
+    def __init__(self) -> None:
+        self.times: dict[str, float] = {}
+        self._start = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.times[name] = now - self._start
+        self._start = now
+
+
+# --------------------------------------------------------------------------- the passes
+
+
+def ground(domain: Domain, problem: Problem, *, deadline: float | None = None) -> GroundTask:
+    """Ground ``problem`` of ``domain`` into a :class:`GroundTask`.
+
+    ``deadline`` is a :func:`time.monotonic` instant: past it the grounder stops between two
+    batches of candidates and raises :class:`~coast_z3.errors.GroundingTimeout` (COAST's
+    timestep rewrite can take longer to ground than the whole time limit)."""
     start = time.perf_counter()
+    clock = _PassClock()
     strata = stratify(domain)
-    grounder = _Grounder(domain, problem)
-    accepted, rounds, candidates = grounder.relax()
-    compiler = _Compiler()
+    grounder = _Grounder(domain, problem, deadline)
+    clock.lap("normalize")
+    reach = grounder.relax()
+    clock.lap("relax")
+    inst = _instantiate(grounder, reach, problem)
+    clock.lap("instantiate")
+    pruned = _prune_constants(grounder, inst)
+    clock.lap("prune")
+    task = _index(domain, problem, grounder, pruned, strata)
+    clock.lap("index")
+    stats = GroundingStats(
+        reachable_atoms=len(grounder.reached),
+        candidate_actions=reach.candidates,
+        relaxation_rounds=reach.rounds,
+        static_atoms=len(grounder.static_true),
+        constant_atoms=len(task.static_atoms) - len(grounder.static_true),
+        aux_facts=len(pruned.aux),
+        time_s=time.perf_counter() - start,
+        pass_times=clock.times,
+    )
+    object.__setattr__(task, "stats", stats)
+    return task
 
-    raw_actions: list[tuple] = []
+
+def _instantiate(grounder: _Grounder, reach: Reachability, problem: Problem) -> Instantiated:
+    """Passes 3 and 4: ground formulas of every accepted binding, compiled to literals."""
+    compiler = _Compiler()
+    actions: list[RawAction] = []
+    checked = 0
     for index, schema in enumerate(grounder.schemas):
-        for args, binding in sorted(accepted[index].items()):
+        for args, binding in sorted(reach.accepted[index].items()):
+            checked += 1
+            if not checked % _DEADLINE_BATCH:
+                grounder.check_deadline()
             formula = grounder.instantiate(schema.precondition, binding)
             if formula is False:
                 continue
@@ -710,7 +806,7 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
             pre = compiler.literals(formula)
             unconditional_add: list[Key] = []
             unconditional_del: list[Key] = []
-            conditional: dict[_Literals, tuple[list[Key], list[Key]]] = {}
+            conditional: dict[Literals, tuple[list[Key], list[Key]]] = {}
             for entry in schema.effects:
                 for inner in grounder._quantified(entry.variables, binding):
                     key = (entry.atom.predicate, tuple(inner.get(t, t) for t in entry.atom.args))
@@ -725,104 +821,113 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                         lits = compiler.literals(condition)
                         adds, dels = conditional.setdefault(lits, ([], []))
                         (adds if entry.add else dels).append(key)
-            raw_actions.append((schema.name, args, pre, unconditional_add, unconditional_del,
-                                conditional, grounder.cost(schema, binding)))
+            actions.append(RawAction(
+                schema.name, args, pre, tuple(unconditional_add), tuple(unconditional_del),
+                tuple(RawEffect(lits, tuple(adds), tuple(dels))
+                      for lits, (adds, dels) in conditional.items()),
+                grounder.cost(schema, binding)))
 
     goal = grounder.instantiate(to_nnf(problem.goal), {})
     if goal is False:
-        goal_literals: _Literals = ((compiler.disjunction(("or", ())),), ())
+        goal_literals: Literals = ((compiler.disjunction(FOr(())),), ())
     else:
         goal_literals = compiler.literals(goal)
-
-    task = _build_task(domain, problem, grounder, raw_actions, compiler, goal_literals, strata)
-    stats = GroundingStats(
-        reachable_atoms=len(grounder.reached),
-        candidate_actions=candidates,
-        relaxation_rounds=rounds,
-        static_atoms=len(grounder.static_true),
-        constant_atoms=len(task.static_atoms) - len(grounder.static_true),
-        aux_facts=len(compiler.aux),
-        time_s=time.perf_counter() - start,
-    )
-    object.__setattr__(task, "stats", stats)
-    return task
+    return Instantiated(tuple(actions), tuple(compiler.rules), goal_literals,
+                        tuple(compiler.aux.values()), compiler.aux.get(FOr(())))
 
 
-def _build_task(domain: Domain, problem: Problem, grounder: _Grounder, raw_actions: list,
-                compiler: _Compiler, goal: _Literals, strata: dict[str, int]) -> GroundTask:
-    # fluent atoms that are true initially and never deleted are constant: prune them
+def _prune_constants(grounder: _Grounder, inst: Instantiated) -> Pruned:
+    """Pass 5, first half: fluent atoms that are true initially and never deleted are
+    constant; they leave every literal (a condition needing one false is dropped)."""
     deleted: set[Key] = set()
-    for _, _, _, _, dels, conditional, _ in raw_actions:
-        deleted.update(dels)
-        for _, cdels in conditional.values():
-            deleted.update(cdels)
-    constant = {k for k in grounder.init_fluent if k not in deleted}
+    for action in inst.actions:
+        deleted.update(action.delete)
+        for effect in action.conditional:
+            deleted.update(effect.delete)
+    constant = frozenset(k for k in grounder.init_fluent if k not in deleted)
 
-    def keep(literals: _Literals) -> _Literals | None:
+    def keep(literals: Literals) -> Literals | None:
         pos, neg = literals
         if any(k in constant for k in neg):
             return None
         return tuple(k for k in pos if k not in constant), neg
 
-    actions_raw = []
-    for name, args, pre, adds, dels, conditional, cost in raw_actions:
-        kept = keep(pre)
+    actions: list[RawAction] = []
+    for action in inst.actions:
+        kept = keep(action.pre)
         if kept is None:
             continue
-        effects = []
-        for lits, (cadds, cdels) in conditional.items():
-            klits = keep(lits)
+        effects: list[RawEffect] = []
+        for effect in action.conditional:
+            klits = keep(effect.condition)
             if klits is None:
                 continue
-            cadds = [k for k in cadds if k not in constant]
-            if not cadds and not cdels:
+            cadds = tuple(k for k in effect.add if k not in constant)
+            if not cadds and not effect.delete:
                 continue
-            effects.append((klits, cadds, cdels))
-        adds = [k for k in adds if k not in constant]
-        actions_raw.append((name, args, kept, adds, dels, effects, cost))
-    rules = []
-    for head, pos, neg in compiler.rules:
-        kept = keep((pos, neg))
+            effects.append(RawEffect(klits, cadds, effect.delete))
+        actions.append(action._replace(
+            pre=kept, add=tuple(k for k in action.add if k not in constant),
+            conditional=tuple(effects)))
+    rules: list[RawRule] = []
+    for rule in inst.rules:
+        kept = keep((rule.pos, rule.neg))
         if kept is not None:
-            rules.append((head, kept[0], kept[1]))
-    goal_kept = keep(goal)
-    if goal_kept is None:
-        goal_kept = ((compiler.disjunction(("or", ())),), ())
+            rules.append(RawRule(rule.head, kept[0], kept[1]))
+    aux = inst.aux
+    goal = keep(inst.goal)
+    if goal is None:  # the goal needs a constant atom false: the empty disjunction
+        false_aux = inst.false_aux
+        if false_aux is None:
+            false_aux = (f"{AUX_PREFIX}{len(aux)}", ())
+            aux += (false_aux,)
+        goal = ((false_aux,), ())
+    return Pruned(tuple(actions), tuple(rules), goal, constant, aux)
 
-    # index facts: basic facts first (sorted), then derived, then auxiliary
-    derived_keys = {head for head, _, _ in rules} | set(compiler.aux.values())
-    derived_keys |= {k for _, ps, ns in rules for k in ps + ns if k[0] in grounder.derived
-                     or k[0].startswith(AUX_PREFIX)}
+
+def _index(domain: Domain, problem: Problem, grounder: _Grounder, pruned: Pruned,
+           strata: dict[str, int]) -> GroundTask:
+    """Pass 5, second half: facts indexed (basic facts first, sorted, then derived, then
+    auxiliary), axioms layered by stratum, the :class:`GroundTask` built."""
+    actions_raw, rules, goal_kept, constant = (pruned.actions, pruned.rules, pruned.goal,
+                                               pruned.constant)
+    aux_keys = set(pruned.aux)
+    derived_keys = {rule.head for rule in rules} | aux_keys
+    derived_keys |= {k for rule in rules for k in rule.pos + rule.neg
+                     if k[0] in grounder.derived or k[0].startswith(AUX_PREFIX)}
     referenced: set[Key] = set()
-    for _, _, (pos, neg), adds, dels, effects, _ in actions_raw:
-        referenced.update(pos, neg, adds, dels)
-        for (cpos, cneg), cadds, cdels in effects:
-            referenced.update(cpos, cneg, cadds, cdels)
-    for _, pos, neg in rules:
-        referenced.update(pos, neg)
+    for action in actions_raw:
+        referenced.update(action.pre[0], action.pre[1], action.add, action.delete)
+        for effect in action.conditional:
+            referenced.update(effect.condition[0], effect.condition[1], effect.add,
+                              effect.delete)
+    for rule in rules:
+        referenced.update(rule.pos, rule.neg)
     referenced.update(goal_kept[0], goal_kept[1])
     derived_keys |= {k for k in referenced if k[0] in grounder.derived or
                      k[0].startswith(AUX_PREFIX)}
     basic = sorted(k for k in referenced | (grounder.init_fluent - constant)
                    if k not in derived_keys)
-    aux_order = {key: i for i, key in enumerate(compiler.aux.values())}
+    aux_order = {key: i for i, key in enumerate(pruned.aux)}
     derived_sorted = sorted(k for k in derived_keys if not k[0].startswith(AUX_PREFIX)) + \
-        sorted((k for k in derived_keys if k[0].startswith(AUX_PREFIX)), key=aux_order.get)
+        sorted((k for k in derived_keys if k[0].startswith(AUX_PREFIX)),
+               key=aux_order.__getitem__)
     keys = basic + derived_sorted
     index = {key: i for i, key in enumerate(keys)}
 
-    def ids(items) -> tuple[int, ...]:
+    def ids(items: Iterable[Key]) -> tuple[int, ...]:
         return tuple(sorted({index[k] for k in items}))
 
     actions = tuple(
         GroundAction(
-            name=name, args=args, pre_pos=ids(pos), pre_neg=ids(neg), add=ids(adds),
-            delete=ids(dels),
-            conditional=tuple(ConditionalEffect(ids(cp), ids(cn), ids(ca), ids(cd))
-                              for (cp, cn), ca, cd in effects),
-            cost=cost)
-        for name, args, (pos, neg), adds, dels, effects, cost in actions_raw)
-    axioms = tuple(GroundAxiom(index[head], ids(pos), ids(neg)) for head, pos, neg in rules)
+            name=a.name, args=a.args, pre_pos=ids(a.pre[0]), pre_neg=ids(a.pre[1]),
+            add=ids(a.add), delete=ids(a.delete),
+            conditional=tuple(ConditionalEffect(ids(e.condition[0]), ids(e.condition[1]),
+                                                ids(e.add), ids(e.delete))
+                              for e in a.conditional),
+            cost=a.cost)
+        for a in actions_raw)
+    axioms = tuple(GroundAxiom(index[r.head], ids(r.pos), ids(r.neg)) for r in rules)
 
     # strata of ground derived facts: domain predicates from the lifted stratification,
     # auxiliary facts from their bodies (after every fact they depend on)

@@ -18,9 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
-from .model import OBJECT, Atom, TypedName, is_subtype
+from .model import OBJECT, Atom, Domain, Problem, TypedName, is_subtype
 
 AUX_PREFIX = "@aux"
 
@@ -66,6 +65,8 @@ class GroundingStats:
     constant_atoms: int
     aux_facts: int
     time_s: float
+    # wall time per grounding pass, in pass order (see coast_z3.pddl.ground)
+    pass_times: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,9 +90,10 @@ class GroundTask:
     fact_index: Mapping[Atom, int] = field(default_factory=dict, repr=False)
     type_parents: Mapping[str, str | None] = field(default_factory=dict, repr=False)
     # the lifted model it was ground from, for backends that plan on PDDL (Fast Downward)
-    domain: Any = field(default=None, repr=False, compare=False)
-    problem: Any = field(default=None, repr=False, compare=False)
-    _objects_of: dict = field(default_factory=dict, repr=False, compare=False)
+    domain: Domain | None = field(default=None, repr=False, compare=False)
+    problem: Problem | None = field(default=None, repr=False, compare=False)
+    _objects_of: dict[tuple[str, ...], tuple[str, ...]] = field(default_factory=dict,
+                                                                repr=False, compare=False)
 
     def is_subtype(self, sub: str, sup: str) -> bool:
         return sup == OBJECT or is_subtype(self.type_parents, sub, sup)

@@ -5,16 +5,21 @@ from .base import (
     CONDITIONAL_EFFECTS,
     CONSTRAINTS,
     DERIVED_PREDICATES,
+    LIFTED,
     NEGATIVE_PRECONDITIONS,
     OPTIMAL,
     RAW_Z3,
     BackendInfo,
+    LiftedPlan,
+    LiftedPlanner,
     PlanResult,
     PlanStatus,
     TaskPlanner,
     backend_info,
+    backend_options,
     backends,
     create_planner,
+    lifted_solver,
     register,
     solve_task,
     task_features,
@@ -57,7 +62,7 @@ register(BackendInfo(
 ))
 
 _FD_FEATURES = frozenset({NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES,
-                          ACTION_COSTS, CONSTRAINTS})
+                          ACTION_COSTS, CONSTRAINTS, LIFTED})
 register(BackendInfo(
     name="fd",
     module="coast_z3.planners.fd:fd_planner",
@@ -75,6 +80,7 @@ register(BackendInfo(
 ))
 
 __all__ = [
-    "BackendInfo", "PlanResult", "PlanStatus", "TaskPlanner", "backend_info", "backends",
-    "create_planner", "register", "solve_task", "task_features",
+    "BackendInfo", "LiftedPlan", "LiftedPlanner", "PlanResult", "PlanStatus", "TaskPlanner",
+    "backend_info", "backend_options", "backends", "create_planner", "lifted_solver",
+    "register", "solve_task", "task_features",
 ]

@@ -16,9 +16,10 @@ import inspect
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 from ..errors import PlannerError, UnknownBackend
+from ..pddl.model import Domain, Problem
 from ..pddl.task import GroundAction, GroundTask
 
 
@@ -68,6 +69,28 @@ class TaskPlanner(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class LiftedPlan:
+    """A backend's answer on a lifted domain and problem (:meth:`LiftedPlanner.solve_lifted`):
+    the plan as ``(action name, arguments)`` steps, there being no ground task to index."""
+
+    status: PlanStatus
+    steps: tuple[tuple[str, tuple[str, ...]], ...] | None
+    reason: str = ""
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class LiftedPlanner(TaskPlanner, Protocol):
+    """A backend that also plans on a lifted domain and problem, grounding for itself (the
+    :data:`LIFTED` capability): a caller that builds a new domain for every call (COAST's
+    rewrite) then need not ground each one in Python."""
+
+    def solve_lifted(self, domain: Domain, problem: Problem, *,
+                     deadline: float | None = None) -> LiftedPlan:
+        ...
+
+
 # Task features a backend may or may not support.
 NEGATIVE_PRECONDITIONS = "negative-preconditions"
 CONDITIONAL_EFFECTS = "conditional-effects"
@@ -76,8 +99,10 @@ ACTION_COSTS = "action-costs"
 CONSTRAINTS = "constraints"
 RAW_Z3 = "raw-z3-callbacks"
 OPTIMAL = "optimal"
+# a capability rather than a task feature: the backend is a LiftedPlanner (solve_lifted)
+LIFTED = "lifted"
 ALL_FEATURES = (NEGATIVE_PRECONDITIONS, CONDITIONAL_EFFECTS, DERIVED_PREDICATES, ACTION_COSTS,
-                CONSTRAINTS, RAW_Z3, OPTIMAL)
+                CONSTRAINTS, RAW_Z3, OPTIMAL, LIFTED)
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,6 +165,25 @@ def create_planner(name: str, **options: Any) -> TaskPlanner:
         return factory(**options)
     except ValueError as error:  # a bad option value, e.g. an unknown encoding name
         raise PlannerError(f"planner {name!r}: {error}") from None
+
+
+def backend_options(name: str) -> frozenset[str]:
+    """The option names backend ``name``'s factory takes (imports its module)."""
+    module_name, _, factory_name = backend_info(name).module.partition(":")
+    factory = getattr(importlib.import_module(module_name), factory_name)
+    return frozenset(p.name for p in inspect.signature(factory).parameters.values()
+                     if p.kind is not p.VAR_KEYWORD)
+
+
+def lifted_solver(name: str, planner: TaskPlanner) -> Callable[..., LiftedPlan] | None:
+    """``planner.solve_lifted`` when backend ``name`` declares the :data:`LIFTED`
+    capability, else None (the caller grounds and calls :meth:`TaskPlanner.solve`)."""
+    if LIFTED not in backend_info(name).features:
+        return None
+    if not isinstance(planner, LiftedPlanner):
+        raise PlannerError(f"planner {name!r} is registered as lifted but has no "
+                           "solve_lifted method")
+    return planner.solve_lifted
 
 
 def task_features(task: GroundTask) -> frozenset[str]:

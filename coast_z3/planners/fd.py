@@ -21,15 +21,13 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import PlannerError
 from ..pddl.model import Domain, Problem
 from ..pddl.task import GroundTask
-from .base import PlanResult, PlanStatus
+from .base import LiftedPlan, PlanResult, PlanStatus
 
 #: COAST's search: eager weighted A* (w = 2) with FF, preferred operators, PLUSONE costs.
 #: COAST also passes ``bound=50``; that prunes plans longer than ~24 unit actions, so here the
@@ -205,16 +203,6 @@ def _without_costs(domain: Domain) -> Domain:
 
     return replace(domain, actions=tuple(replace(a, effect=_strip_costs(a.effect))
                                          for a in domain.actions))
-
-
-@dataclass(frozen=True)
-class LiftedPlan:
-    """Fast Downward's answer on a lifted domain and problem (:meth:`solve_lifted`)."""
-
-    status: PlanStatus
-    steps: tuple[tuple[str, tuple[str, ...]], ...] | None
-    reason: str = ""
-    stats: Mapping[str, Any] = field(default_factory=dict)
 
 
 def _check_integer_costs(domain: Domain, problem: Problem) -> None:

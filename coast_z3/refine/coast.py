@@ -47,6 +47,7 @@ from dataclasses import replace
 from typing import Any
 
 from ..constraints.to_pddl import move_to_constants
+from ..errors import GroundingTimeout
 from ..pddl.ground import ground
 from ..pddl.model import (
     Action,
@@ -66,7 +67,7 @@ from ..pddl.model import (
     TypedName,
     When,
 )
-from ..planners import create_planner
+from ..planners import backend_options, create_planner, lifted_solver
 from ..streams.problem import LoadedProblem, optimistic_problem
 from .loop import LOG as TRACE
 from .loop import (
@@ -342,7 +343,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
         base = ground(loaded.domain, problem)
     by_key = {(a.name, a.args): a for a in base.actions}
     longest = 0
-    if planner in ("fd", "fd-lama"):
+    if "invariant_time_limit" in backend_options(planner):
         # Fast Downward's invariant synthesis runs for minutes on the rewritten domains
         # (0-ary prefix flags under conditional effects; 7 s -> timeouts on the toy)
         planner_options.setdefault("invariant_time_limit", 1.0)
@@ -353,7 +354,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
     sampling_spent = 0.0
     choice: dict[tuple, int] = {}  # persists: a plan sampled again continues with new samples
 
-    lifted = getattr(task_planner, "solve_lifted", None)  # Fast Downward grounds for itself
+    lifted = lifted_solver(planner, task_planner)  # Fast Downward grounds for itself
 
     def base_plan(steps) -> list:
         strip = strip_timesteps if encoding == "timesteps" else (lambda args: args)
@@ -376,7 +377,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                     task = coast_rewrite(loaded.domain, problem, list(blocks),
                                          encoding=encoding, timesteps=horizon.get(blocks))
                     if lifted is None:
-                        task = ground(*task)
+                        task = ground(*task, deadline=deadline)
                 tasks[blocks] = task
             with clock.phase("planning"):
                 if lifted is not None:
@@ -450,5 +451,7 @@ def refine_coast(loaded: LoadedProblem, planner: str = "fd", *, max_time: float 
                     push(blocks + (new,))
         return finish(None, "unsolvable", "every constraint set in COAST's queue is "
                                           "unsolvable")
+    except GroundingTimeout:  # a timestep rewrite can take longer to ground than the limit
+        return finish(None, "timeout", f"time limit of {max_time} s reached while grounding")
     except KeyboardInterrupt:
         return finish(None, "interrupted", "interrupted (Ctrl-C); the stats so far are kept")

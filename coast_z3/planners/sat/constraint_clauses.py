@@ -35,7 +35,8 @@ from ...constraints.grounding import (
     GroundInvariant,
     facts_of,
 )
-from .encoding import Clause, Encoding, _at_most_one
+from ...pddl.formula import And, Lit, Not, Or, StepFact
+from .encoding import Clause, Encoding, at_most_one
 
 
 def at_most_k(lits: Sequence[int], k: int, new_var) -> list[Clause]:
@@ -90,7 +91,7 @@ class ConstraintClauses:
         """``x`` with every disjunction that holds all members of an exactly-one group but
         one, ``m``, over the same step, rewritten to ``not m`` (equivalent in every reachable
         state). The corridor rule's "some block stands on f" becomes "f is not free"."""
-        if x is True or x is False or x[0] == "f":
+        if x is True or x is False or type(x) is Lit:
             return x
         if self._group_of is None:
             self._group_of = {}
@@ -102,36 +103,41 @@ class ConstraintClauses:
         cached = self._simple.get(x)
         if cached is not None:
             return cached
-        if x[0] == "not":
-            result: Formula = ("not", self.simplify(x[1]))
+        result: Formula
+        if type(x) is Not:
+            result = Not(self.simplify(x.operand))
         else:
-            parts = [self.simplify(y) for y in x[1]]
-            if x[0] == "or":
+            parts = [self.simplify(y) for y in x.parts]
+            if type(x) is Or:
                 parts = self._merge_groups(parts)
-            result = (x[0], tuple(parts)) if len(parts) != 1 else parts[0]
+            if len(parts) == 1:
+                result = parts[0]
+            else:  # rebuilt as it was, not simplified again (the encoder's formula, kept)
+                result = Or(tuple(parts)) if type(x) is Or else And(tuple(parts))
         self._simple[x] = result
         return result
 
     def _merge_groups(self, parts: list[Formula]) -> list[Formula]:
+        groups = self._group_of or {}
         by_group: dict[tuple[frozenset[int], int], set[int]] = {}
         for y in parts:
-            if y is not True and y is not False and y[0] == "f":
-                for members in self._group_of.get(y[1], ()):  # type: ignore[union-attr]
-                    by_group.setdefault((members, y[2]), set()).add(y[1])
-        replaced: dict[tuple[int, int], Formula] = {}  # (fact, offset) -> its replacement
+            if type(y) is Lit and y.positive:
+                for members in groups.get(y.atom.fact, ()):
+                    by_group.setdefault((members, y.atom.offset), set()).add(y.atom.fact)
+        replaced: dict[StepFact, Formula] = {}  # a positive leaf's atom -> its replacement
         for (members, offset), present in by_group.items():
             missing = members - present
             if len(missing) == 1:
                 (m,) = missing
                 for f in present:
-                    replaced.setdefault((f, offset), ("not", ("f", m, offset)))
+                    replaced.setdefault(StepFact(f, offset), Lit(StepFact(m, offset), False))
         if not replaced:
             return parts
         out: list[Formula] = []
         seen: set[Formula] = set()
         for y in parts:
-            if y is not True and y is not False and y[0] == "f":
-                y = replaced.get((y[1], y[2]), y)
+            if type(y) is Lit and y.positive:
+                y = replaced.get(y.atom, y)
             if y not in seen:
                 seen.add(y)
                 out.append(y)
@@ -146,17 +152,19 @@ class ConstraintClauses:
         cached = self._lits.get(key)
         if cached is not None:
             return cached
-        tag = x[0]
-        if tag == "f":
-            f = x[1]
+        result: int | bool
+        if type(x) is Lit:
+            f, offset = x.atom
             value = self.enc.constant_value.get(f)
-            result: int | bool = value if value is not None else self.enc.steps[t + x[2]].facts[f]
-        elif tag == "not":
-            inner = self.literal(x[1], t, clauses)
+            result = value if value is not None else self.enc.steps[t + offset].facts[f]
+            if not x.positive:
+                result = (not result) if isinstance(result, bool) else -result
+        elif type(x) is Not:
+            inner = self.literal(x.operand, t, clauses)
             result = (not inner) if isinstance(inner, bool) else -inner
         else:
-            parts = [self.literal(y, t, clauses) for y in x[1]]
-            conjunction = tag == "and"
+            parts = [self.literal(y, t, clauses) for y in x.parts]
+            conjunction = type(x) is And
             if any(p is (not conjunction) for p in parts):
                 result = not conjunction
             else:
@@ -321,9 +329,9 @@ class ConstraintEmitter:
         if isinstance(c, GroundForbid):
             for a, when in c.instances:
                 simple = h.simplify(when)
-                if simple is not True and simple is not False and simple[0] == "or":
+                if type(simple) is Or:
                     # "a -> not (d1 or d2 ...)" as one clause per disjunct: no Tseitin variable
-                    for d in simple[1]:
+                    for d in simple.parts:
                         lit = h.literal(d, t, clauses)
                         if lit is not False:
                             self._guard(clauses, [[-actions[a]] + ([] if lit is True else [-lit])])
@@ -382,7 +390,7 @@ class ConstraintEmitter:
             for a in changers:
                 self._guard(clauses, h.alone(a, t, clauses))
         elif len(changers) > 1:
-            self._guard(clauses, _at_most_one([actions[a] for a in changers], h.enc.vars))
+            self._guard(clauses, at_most_one([actions[a] for a in changers], h.enc.vars))
 
 
 def describe(constraint: Any) -> dict[str, Any]:

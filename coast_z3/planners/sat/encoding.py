@@ -47,7 +47,10 @@ class StepVariables:
     actions: tuple[int, ...]  # per action index (empty for the last step)
 
 
-class _Vars:
+class Vars:
+    """DIMACS variables, allocated one by one (or in blocks) from 1: the encoding and the
+    constraint clauses share one counter so that every variable of a session is unique."""
+
     def __init__(self) -> None:
         self.count = 0
 
@@ -123,7 +126,7 @@ class Encoding:
             raise ValueError(f"unknown encoding {semantics!r}; use 'seq' or 'exists'")
         self.task = task
         self.semantics = semantics
-        self.vars = _Vars()
+        self.vars = Vars()
         self.steps: list[StepVariables] = []
         self.mutexes = [tuple(group) for group in mutexes if len(group) > 1]
         self._analyse_axioms()
@@ -613,7 +616,7 @@ class Encoding:
             clauses.append([previous, -v] + [changer(x) for x in self.adders.get(f, ())])
             clauses.append([-previous, v] + [changer(x) for x in self.deleters.get(f, ())])
         if self.semantics == "seq":
-            clauses.extend(_at_most_one(actions, self.vars))
+            clauses.extend(at_most_one(actions, self.vars))
         else:
             for a, b in self._exclusions:
                 clauses.append([-actions[a], -actions[b]])
@@ -635,7 +638,7 @@ class Encoding:
             self._symmetry_clauses(t, clauses)
         for group in self.mutexes:  # invariants at the new step (redundant but strong)
             lits = [facts[f] for f in group if facts[f]]
-            clauses.extend(_at_most_one(lits, self.vars))
+            clauses.extend(at_most_one(lits, self.vars))
         return clauses
 
     def goal(self, t: int) -> tuple[int, list[Clause]]:
@@ -678,7 +681,7 @@ class Encoding:
         return [v for t in range(horizon) for v in self.steps[t].actions]
 
 
-def _at_most_one(lits: Sequence[int], vars_: _Vars) -> list[Clause]:
+def at_most_one(lits: Sequence[int], vars_: Vars) -> list[Clause]:
     """Sequential-counter (ladder) at-most-one: 3n clauses and n auxiliary variables."""
     n = len(lits)
     if n <= 1:

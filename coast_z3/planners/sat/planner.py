@@ -15,9 +15,10 @@ unsat core says which subset).
 
 from __future__ import annotations
 
+import enum
 import math
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 from ...constraints.grounding import (
     ConstraintGrounder,
@@ -34,6 +35,22 @@ from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding
 from .postprocess import PlanChecker, eliminate_actions
 from .solvers import SOLVERS
+
+
+class Outcome(enum.Enum):
+    """How a horizon search ended."""
+
+    SAT = "sat"  # a plan at the horizon searched
+    UNSAT = "unsat"  # no horizon up to the maximum has a plan
+    TIMEOUT = "timeout"  # the deadline came first
+
+
+class Search(NamedTuple):
+    """A horizon search's result: the outcome, the horizon it ended at, solver calls."""
+
+    outcome: Outcome
+    horizon: int
+    calls: int
 
 
 def horizons(schedule: str, max_horizon: int, rate: float = 1.4, start: int = 1):
@@ -444,7 +461,7 @@ class SatPlanner:
                      symmetry=session.symmetry_on(),
                      constraints_emitted=sum(a.emitted for a in session.active.values()),
                      lazy_activations=session.activations - activations_before)
-        if outcome == "sat":
+        if outcome is Outcome.SAT:
             t0 = time.perf_counter()
             found = session.plan(horizon)
             stats["extract_time_s"] = time.perf_counter() - t0
@@ -461,7 +478,7 @@ class SatPlanner:
                               reason=f"plan of {len(plan)} action(s) at horizon {horizon}",
                               stats=stats)
         diagnostics: dict[str, Any] = {}
-        if outcome == "timeout":
+        if outcome is Outcome.TIMEOUT:
             status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
         else:
             status = PlanStatus.UNSOLVABLE_WITHIN_HORIZON
@@ -480,7 +497,7 @@ class SatPlanner:
                      search_time_s=time.perf_counter() - start)
         return PlanResult(status, reason=reason, stats=stats, diagnostics=diagnostics)
 
-    def _in_order(self, session: SatSession, deadline: float | None) -> tuple[str, int, int]:
+    def _in_order(self, session: SatSession, deadline: float | None) -> Search:
         """Linear or geometric: one horizon after the other, each to its answer."""
         calls = 0
         horizon = 0
@@ -488,17 +505,17 @@ class SatPlanner:
             if session.known_unsat(horizon):
                 continue
             if deadline is not None and time.monotonic() > deadline:
-                return "timeout", horizon, calls
+                return Search(Outcome.TIMEOUT, horizon, calls)
             answer = session.solve(horizon, deadline)
             calls += 1
             if answer is None:
-                return "timeout", horizon, calls
+                return Search(Outcome.TIMEOUT, horizon, calls)
             if answer:
-                return "sat", horizon, calls
-        return "unsat", horizon, calls
+                return Search(Outcome.SAT, horizon, calls)
+        return Search(Outcome.UNSAT, horizon, calls)
 
     def _interleaved(self, session: SatSession,
-                     deadline: float | None) -> tuple[str, int, int]:
+                     deadline: float | None) -> Search:
         """Rintanen's algorithm B on one solver: several horizons (0, s, 2s, ...) are open at
         once and share the effort, horizon of rank i getting a conflict budget of
         ``budget * gamma**i`` per round. A hard unsatisfiable horizon then no longer blocks
@@ -516,16 +533,16 @@ class SatPlanner:
         while pending:
             for rank, horizon in enumerate(list(pending[:window])):
                 if deadline is not None and time.monotonic() > deadline:
-                    return "timeout", horizon, calls
+                    return Search(Outcome.TIMEOUT, horizon, calls)
                 last = horizon
                 answer = session.solve(horizon, deadline,
                                        max(200, int(budget * gamma ** rank)))
                 calls += 1
                 if answer:
-                    return "sat", horizon, calls
+                    return Search(Outcome.SAT, horizon, calls)
                 if answer is False:
                     pending.remove(horizon)
-        return "unsat", last, calls
+        return Search(Outcome.UNSAT, last, calls)
 
 
 def z3_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
