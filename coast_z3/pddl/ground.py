@@ -821,11 +821,11 @@ def _instantiate(grounder: _Grounder, reach: Reachability, problem: Problem) -> 
                         lits = compiler.literals(condition)
                         adds, dels = conditional.setdefault(lits, ([], []))
                         (adds if entry.add else dels).append(key)
-            actions.append(RawAction(
-                schema.name, args, pre, tuple(unconditional_add), tuple(unconditional_del),
-                tuple(RawEffect(lits, tuple(adds), tuple(dels))
-                      for lits, (adds, dels) in conditional.items()),
-                grounder.cost(schema, binding)))
+            effects = tuple(RawEffect(lits, tuple(adds), tuple(dels))
+                            for lits, (adds, dels) in conditional.items()) if conditional else ()
+            actions.append(RawAction(schema.name, args, pre, tuple(unconditional_add),
+                                     tuple(unconditional_del), effects,
+                                     grounder.cost(schema, binding)))
 
     goal = grounder.instantiate(to_nnf(problem.goal), {})
     if goal is False:
@@ -845,6 +845,8 @@ def _prune_constants(grounder: _Grounder, inst: Instantiated) -> Pruned:
         for effect in action.conditional:
             deleted.update(effect.delete)
     constant = frozenset(k for k in grounder.init_fluent if k not in deleted)
+    if not constant:  # nothing to prune (every effect adds or deletes something already)
+        return Pruned(inst.actions, inst.rules, inst.goal, constant, inst.aux)
 
     def keep(literals: Literals) -> Literals | None:
         pos, neg = literals
@@ -866,9 +868,9 @@ def _prune_constants(grounder: _Grounder, inst: Instantiated) -> Pruned:
             if not cadds and not effect.delete:
                 continue
             effects.append(RawEffect(klits, cadds, effect.delete))
-        actions.append(action._replace(
-            pre=kept, add=tuple(k for k in action.add if k not in constant),
-            conditional=tuple(effects)))
+        actions.append(RawAction(action.name, action.args, kept,
+                                 tuple(k for k in action.add if k not in constant),
+                                 action.delete, tuple(effects), action.cost))
     rules: list[RawRule] = []
     for rule in inst.rules:
         kept = keep((rule.pos, rule.neg))
