@@ -188,7 +188,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     progress(4, "executing the viz-coast plan with physics and writing the GIF")
     gif = out / "plan.gif"
     execution = None
-    if plans["viz-coast"] is not None:
+    if plans["viz-coast"] is not None and bundled.execute is not None:
         run = bundled.execute(index, plans["viz-coast"], str(gif))
         execution = {"ok": bool(run.ok), "reason": run.reason}
         rows["viz-coast"]["execution"] = execution
@@ -304,7 +304,7 @@ def _hashable(value: Any) -> Any:
 def _value_names(constant_map: dict) -> dict:
     """Value -> the name the problem gives it, for printing a plan: a region reads ``goal``,
     not ``(12.0, 14.0)``."""
-    names = {}
+    names: dict[Any, str] = {}
     for name, value in constant_map.items():
         key = _hashable(value)
         if key is not None and str(value) != name:
@@ -533,7 +533,7 @@ def cmd_list_methods(args: argparse.Namespace) -> int:
 def cmd_list_backends(args: argparse.Namespace) -> int:
     from .planners import backends
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for info in backends():
         ok, why = info.available()
         rows.append({"name": info.name, "available": ok, "why_not": why,
@@ -553,7 +553,7 @@ def cmd_list_backends(args: argparse.Namespace) -> int:
 def cmd_list_domains(args: argparse.Namespace) -> int:
     from .domains.registry import domain_names, get_domain
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in domain_names():
         bundled = get_domain(name)
         sizes = (sorted({bundled.problem_sizes(i) for i in range(bundled.size)})

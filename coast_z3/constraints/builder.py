@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable, Iterable
+from types import FrameType
 from typing import Any
 
 from ..errors import ConstraintError
@@ -74,7 +75,7 @@ class ConstraintBuilder:
 
     # ------------------------------------------------------------------ errors and places
     def _line(self) -> int | None:
-        frame = sys._getframe(1)
+        frame: FrameType | None = sys._getframe(1)
         while frame is not None:
             name = os.path.abspath(frame.f_code.co_filename)
             if self.filename is not None and frame.f_code.co_filename == self.filename:

@@ -109,7 +109,7 @@ class ConstraintGrounder:
             self.by_name[action.name].append(i)
         self.objects = {o.name for o in task.objects}
         self.fluent_predicates = {atom.predicate for atom in task.facts}
-        self._when_cache: dict[tuple[Cond, tuple[str, ...]], Formula] = {}
+        self._when_cache: dict[tuple[Cond | None, tuple[str, ...]], Formula] = {}
 
     def fail(self, constraint: Constraint, message: str) -> ConstraintError:
         return ConstraintError(f"constraint {constraint.id}: {message}", filename=self.source,
@@ -220,7 +220,7 @@ class ConstraintGrounder:
     def ground(self, constraint: Constraint) -> GroundConstraint:
         if isinstance(constraint, Forbid):
             self.check_terms(constraint, constraint.action.args)
-            instances = []
+            instances: list[tuple[int, Formula]] = []
             # the condition depends only on the variables it mentions: ground it once per
             # binding of those (once per tile, not once per block and tile)
             used = sorted(free_variables(constraint.when))
@@ -240,7 +240,7 @@ class ConstraintGrounder:
                 formulas.append(negate(value) if isinstance(constraint, Never) else value)
             return GroundInvariant(constraint.id, tuple(x for x in formulas if x is not True))
         if isinstance(constraint, (AtMost, AtLeast)):
-            entries = []
+            entries: list[tuple[int, tuple[Formula, ...]]] = []
             for outer in self.bindings(constraint.variables, {}):
                 items = [self.condition(constraint.condition, b)
                          for b in self.bindings(constraint.counted, outer)]
@@ -248,13 +248,13 @@ class ConstraintGrounder:
             return GroundCount(constraint.id, tuple(entries), isinstance(constraint, AtMost))
         if isinstance(constraint, Before):
             self.check_terms(constraint, constraint.first.args + constraint.second.args)
-            entries = []
+            pairs: list[tuple[tuple[int, ...], tuple[int, ...]]] = []
             for binding in self.bindings(constraint.variables, {}):
                 firsts = tuple(i for i, _ in self.matches(constraint.first, binding))
                 seconds = tuple(i for i, _ in self.matches(constraint.second, binding))
                 if seconds:
-                    entries.append((firsts, seconds))
-            return GroundBefore(constraint.id, tuple(entries))
+                    pairs.append((firsts, seconds))
+            return GroundBefore(constraint.id, tuple(pairs))
         raise TypeError(f"not a constraint: {constraint!r}")
 
 

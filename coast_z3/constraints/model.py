@@ -260,7 +260,8 @@ class ConstraintSet:
         return [c.id for c in self.constraints] + [c.id for c in self.callbacks]
 
     def get(self, constraint_id: str) -> Constraint | Z3Callback:
-        for c in (*self.constraints, *self.callbacks):
+        every: tuple[Constraint | Z3Callback, ...] = (*self.constraints, *self.callbacks)
+        for c in every:
             if c.id == constraint_id:
                 return c
         raise KeyError(constraint_id)

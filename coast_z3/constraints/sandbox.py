@@ -100,13 +100,16 @@ def _exchange(child: subprocess.Popen, request: bytes, wall_s: float) -> tuple[b
     :data:`MAX_REPLY_BYTES` (then the child is killed) and stderr up to 64 kB, since both are
     written by a process running untrusted code. Raises ``TimeoutExpired`` at ``wall_s``."""
     deadline = time.monotonic() + wall_s
+    if child.stdout is None or child.stderr is None:
+        raise ValueError("the child needs stdout and stderr pipes")
+    out, err = child.stdout.fileno(), child.stderr.fileno()
     writer = threading.Thread(target=_feed, args=(child.stdin, request), daemon=True)
     writer.start()
-    caps = {child.stdout: MAX_REPLY_BYTES + 1, child.stderr: _STDERR_BYTES}
-    kept: dict = {child.stdout: bytearray(), child.stderr: bytearray()}
+    caps = {out: MAX_REPLY_BYTES + 1, err: _STDERR_BYTES}  # by file descriptor
+    kept = {out: bytearray(), err: bytearray()}
     with selectors.DefaultSelector() as selector:
-        for stream in caps:
-            selector.register(stream, selectors.EVENT_READ)
+        for fd in caps:
+            selector.register(fd, selectors.EVENT_READ)
         while selector.get_map():
             left = deadline - time.monotonic()
             if left <= 0:
@@ -114,14 +117,14 @@ def _exchange(child: subprocess.Popen, request: bytes, wall_s: float) -> tuple[b
             for key, _ in selector.select(timeout=left):
                 chunk = os.read(key.fd, 1 << 16)
                 if not chunk:
-                    selector.unregister(key.fileobj)
+                    selector.unregister(key.fd)
                     continue
-                buffer = kept[key.fileobj]
-                buffer += chunk[:max(caps[key.fileobj] - len(buffer), 0)]
-                if key.fileobj is child.stdout and len(buffer) > MAX_REPLY_BYTES:
-                    return bytes(buffer), bytes(kept[child.stderr])
+                buffer = kept[key.fd]
+                buffer += chunk[:max(caps[key.fd] - len(buffer), 0)]
+                if key.fd == out and len(buffer) > MAX_REPLY_BYTES:
+                    return bytes(buffer), bytes(kept[err])
     child.wait(timeout=max(deadline - time.monotonic(), 0.1))
-    return bytes(kept[child.stdout]), bytes(kept[child.stderr])
+    return bytes(kept[out]), bytes(kept[err])
 
 
 def _feed(stream, data: bytes) -> None:

@@ -480,64 +480,73 @@ class _Grounder:
     # relaxed truth ------------------------------------------------------------------------
     def holds(self, cond: Condition, binding: dict[str, str]) -> bool:
         """Truth under the relaxation (negative fluent literals assumed satisfiable)."""
-        kind = type(cond)
-        if kind is Atom:
+        if isinstance(cond, Atom):
             return (cond.predicate, tuple(binding.get(t, t) for t in cond.args)) in self.reached
-        if kind is Not:
+        if isinstance(cond, Not):
             inner = cond.operand
-            if type(inner) is Equal:
+            if isinstance(inner, Atom):
+                if inner.predicate in self.fluent or inner.predicate in self.derived:
+                    return True
+                return (inner.predicate,
+                        tuple(binding.get(t, t) for t in inner.args)) not in self.static_true
+            if isinstance(inner, Equal):
                 return binding.get(inner.left, inner.left) != binding.get(inner.right,
                                                                           inner.right)
-            if inner.predicate in self.fluent or inner.predicate in self.derived:
-                return True
-            return (inner.predicate,
-                    tuple(binding.get(t, t) for t in inner.args)) not in self.static_true
-        if kind is And:
+        elif isinstance(cond, And):
             return all(self.holds(c, binding) for c in cond.operands)
-        if kind is Or:
+        elif isinstance(cond, Or):
             return any(self.holds(c, binding) for c in cond.operands)
-        if kind is Equal:
+        elif isinstance(cond, Equal):
             return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
-        if kind is Truth:
+        elif isinstance(cond, Truth):
             return True
-        if kind is Falsity:
+        elif isinstance(cond, Falsity):
             return False
-        if kind is Exists:
+        elif isinstance(cond, Exists):
             return any(self.holds(cond.body, b) for b in self._existential(cond, binding))
-        if kind is ForAll:
+        elif isinstance(cond, ForAll):
             return all(self.holds(cond.body, b) for b in self._universal(cond, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")
 
     # ground formulas ----------------------------------------------------------------------
     def instantiate(self, cond: Condition, binding: dict[str, str]) -> GroundFormula:
         """The ground formula, simplified with static facts and reachability."""
-        kind = type(cond)
-        if kind is Atom or kind is Not and type(cond.operand) is Atom:
-            positive = kind is Atom
-            atom = cond if positive else cond.operand
-            key = (atom.predicate, tuple(binding.get(t, t) for t in atom.args))
-            if atom.predicate not in self.fluent and atom.predicate not in self.derived:
-                return (key in self.static_true) == positive
-            if key not in self.reached:
-                return not positive
-            return Lit(key, positive)
-        if kind is Not:  # negated equality
+        if isinstance(cond, Atom):
+            atom, positive = cond, True
+        elif isinstance(cond, Not):
             inner = cond.operand
-            return binding.get(inner.left, inner.left) != binding.get(inner.right, inner.right)
-        if kind is Equal:
-            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
-        if kind is Truth:
-            return True
-        if kind is Falsity:
-            return False
-        if kind is And:
+            if not isinstance(inner, Atom):
+                if isinstance(inner, Equal):
+                    return binding.get(inner.left, inner.left) != binding.get(inner.right,
+                                                                              inner.right)
+                raise TypeError(f"not an NNF condition: {cond!r}")
+            atom, positive = inner, False
+        else:
+            return self._compound(cond, binding)
+        # a literal: decided by the static facts for a static predicate, false when its atom
+        # is unreachable (true when negated)
+        key = (atom.predicate, tuple(binding.get(t, t) for t in atom.args))
+        if atom.predicate not in self.fluent and atom.predicate not in self.derived:
+            return (key in self.static_true) == positive
+        if key not in self.reached:
+            return not positive
+        return Lit(key, positive)
+
+    def _compound(self, cond: Condition, binding: dict[str, str]) -> GroundFormula:
+        if isinstance(cond, And):
             return conjoin(self.instantiate(c, binding) for c in cond.operands)
-        if kind is Or:
+        if isinstance(cond, Or):
             return disjoin(self.instantiate(c, binding) for c in cond.operands)
-        if kind is ForAll:
+        if isinstance(cond, Equal):
+            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
+        if isinstance(cond, Truth):
+            return True
+        if isinstance(cond, Falsity):
+            return False
+        if isinstance(cond, ForAll):
             return conjoin(self.instantiate(cond.body, b)
                            for b in self._universal(cond, binding))
-        if kind is Exists:
+        if isinstance(cond, Exists):
             return disjoin(self.instantiate(cond.body, b)
                            for b in self._existential(cond, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")

@@ -111,7 +111,8 @@ class _Checker:
         for action in task.actions:
             required = set(action.pre_pos)
             added: dict[tuple[str, ...], list[int]] = defaultdict(list)
-            effects = [(action.add, action.delete, ())]
+            no_condition: tuple[int, ...] = ()
+            effects = [(action.add, action.delete, no_condition)]
             effects += [(e.add, e.delete, e.cond_pos) for e in action.conditional]
             unconditional_deletes = set(action.delete) - set(action.add)
             for adds, _, _ in effects:
@@ -172,7 +173,7 @@ def _mappings(args: tuple[str, ...], key: tuple[str, ...]) -> list[tuple[int, ..
 
 
 def _initial_candidates(checker: _Checker) -> list[tuple[Part, ...]]:
-    result = []
+    result: list[tuple[Part, ...]] = []
     for predicate in sorted(checker.by_predicate):
         if predicate.startswith(AUX_PREFIX):
             continue

@@ -120,9 +120,9 @@ class Atom:
     def __eq__(self, other: object) -> bool:
         return (
             type(other) is Atom
-            and self._hash == other._hash  # type: ignore[union-attr]
-            and self.predicate == other.predicate  # type: ignore[union-attr]
-            and self.args == other.args  # type: ignore[union-attr]
+            and self._hash == other._hash
+            and self.predicate == other.predicate
+            and self.args == other.args
         )
 
     def __str__(self) -> str:
@@ -282,6 +282,13 @@ class Domain:
             if action.name == name:
                 return action
         return None
+
+    def require_action(self, name: str) -> Action:
+        """The action ``name``; a KeyError naming it when the domain has none."""
+        action = self.action(name)
+        if action is None:
+            raise KeyError(f"domain {self.name!r} has no action {name!r}")
+        return action
 
     @property
     def derived_predicates(self) -> frozenset[str]:

@@ -268,8 +268,8 @@ class _Parser:
         return text, self.objects[text]
 
     def atom(self, node: SList, scope: dict[str, tuple[str, ...]]) -> Atom:
-        head = node.items[0]
-        name = self.expect_symbol(head, "a predicate name").text
+        head = self.expect_symbol(node.items[0], "a predicate name")
+        name = head.text
         predicate = self.predicates.get(name)
         if predicate is None:
             if name in self.functions:
@@ -573,8 +573,10 @@ class _DomainParser(_Parser):
                              ":parameters, :precondition and :effect, each followed by a value")
         seen: set[str] = set()
         pairs = [(items[i], items[i + 1]) for i in range(0, len(items), 2)]
+        keyed: list[tuple[str, Node]] = []  # (keyword, value), the keywords checked
         for key_node, value in pairs:
             key = self.expect_symbol(key_node, ":parameters, :precondition or :effect")
+            keyed.append((key.text, value))
             if key.text in seen:
                 raise self.error(DuplicateName, key, f"action {name!r}: {key.text} given twice")
             seen.add(key.text)
@@ -584,11 +586,10 @@ class _DomainParser(_Parser):
                 raise self.error(PDDLSyntaxError, key, f"action {name!r}: unexpected {key.raw!r}; "
                                  "expected :parameters, :precondition or :effect")
         scope = {p.name: p.types for p in parameters}
-        for key_node, value in pairs:
-            key = key_node.text  # type: ignore[union-attr]
-            if key == ":precondition":
+        for word, value in keyed:
+            if word == ":precondition":
                 precondition = self.condition(value, scope)
-            elif key == ":effect":
+            elif word == ":effect":
                 effect = self.effect(value, scope)
         return Action(name, parameters, precondition, effect)
 
@@ -724,7 +725,7 @@ class _ProblemParser(_Parser):
             raise self.error(PDDLSemanticError, domain_node.items[1], f"problem is for domain "
                              f"{domain_name!r}, but the domain file defines "
                              f"{self.domain.name!r}")
-        requirements = ()
+        requirements: tuple[str, ...] = ()
         if ":requirements" in by_head:
             requirements = self.check_requirements(by_head[":requirements"])
         objects: list[TypedName] = []

@@ -307,10 +307,10 @@ class _Evaluator:
             names = " ".join(v.name for v in cond.variables)
             return f"no value of {names} makes {self.text(cond.body, binding)} true"
         if isinstance(cond, ForAll):
-            for inner in self.bindings(cond.variables, binding):
-                if not self.truth(cond.body, inner):
-                    values = ", ".join(f"{v.name} = {inner[v.name]}" for v in cond.variables)
-                    return f"for {values}: {self.explain(cond.body, inner)}"
+            for bound in self.bindings(cond.variables, binding):
+                if not self.truth(cond.body, bound):
+                    values = ", ".join(f"{v.name} = {bound[v.name]}" for v in cond.variables)
+                    return f"for {values}: {self.explain(cond.body, bound)}"
         if isinstance(cond, Falsity):
             return "the condition (or) is never true"
         return f"{self.text(cond, binding)} is false"

@@ -349,7 +349,7 @@ def _check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
     constants = {c.name for c in loaded.domain.constants}
     numeric: dict[FunctionTerm, float] = {FunctionTerm("total-cost"): 0.0}
     for name, args in steps:  # cost terms on real values, for the validator's arithmetic
-        action = loaded.domain.action(name)
+        action = loaded.domain.require_action(name)
         binding = dict(zip((p.name for p in action.parameters), args))
         for amount in _cost_amounts(action):
             if isinstance(amount, FunctionTerm):
@@ -446,7 +446,7 @@ def plan_cost(loaded: LoadedProblem, plan: list[Action]) -> float:
     uses_costs = any(amounts(a) for a in loaded.domain.actions)
     total = 0.0
     for step in plan:
-        action = loaded.domain.action(step.name)
+        action = loaded.domain.require_action(step.name)
         binding = dict(zip((p.name for p in action.parameters), step.args))
         if not uses_costs:
             total += 1.0
@@ -549,7 +549,7 @@ def record_solution(stats: dict[str, Any], attempt: PlanRefinement,
     returns the status reason."""
     stats["preimage"] = attempt.preimage
     stats["cost"] = attempt.cost
-    return (f"plan of {len(attempt.plan)} action(s) after {len(failures)} refinement "
+    return (f"plan of {len(attempt.plan or ())} action(s) after {len(failures)} refinement "
             "failure(s)")
 
 
@@ -659,7 +659,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
                               else planned.status.json_status,
                               f"no optimistic plan: {planned.reason}")
             LOG.info("plan %d: %s", stats["planner_calls"],
-                     plan_text([(a.name, a.args) for a in planned.plan]))
+                     plan_text([(a.name, a.args) for a in planned.plan or ()]))
             sampled = samplers.time_s
             with clock.phase("refinement"):
                 attempt = refine_plan(loaded, task, facts, planned.plan, samplers, attempts,

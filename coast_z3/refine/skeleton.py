@@ -81,7 +81,7 @@ def ground_skeleton(task: GroundTask, skeleton: list[SkeletonStep],
     by_name: dict[str, list[GroundAction]] = {}
     for action in task.actions:
         by_name.setdefault(action.name, []).append(action)
-    deepest = [-1, ""]
+    deepest: list[Any] = [-1, ""]  # [step, why]: the deepest dead end so far
     nodes = [0]
 
     def matches(step: SkeletonStep, action: GroundAction) -> bool:
@@ -164,7 +164,7 @@ class SkeletonRefiner:
         if attempt.failure is not None:
             return SkeletonOutcome("refinement-failure", attempt.failure.reason,
                                    failure=attempt.failure)
-        return SkeletonOutcome("solved", f"plan of {len(attempt.plan)} action(s)",
+        return SkeletonOutcome("solved", f"plan of {len(attempt.plan or ())} action(s)",
                                attempt.plan, attempt.preimage)
 
     @property

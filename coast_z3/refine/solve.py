@@ -148,8 +148,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
                                          max_failures=max_refinement_failures,
                                          fail_fast=stream_errors == "raise")
             stats.update(skeleton_run.stats)
-    if skeleton_run is not None and (skeleton_run.refined is not None
-                                     or plan_constraints.exact):
+    if skeleton_run is not None and (skeleton_run.refined is not None or (
+            plan_constraints is not None and plan_constraints.exact)):
         refined = skeleton_run.refined
         if refined is None:
             result = RefinementResult(None, "unsolvable", skeleton_run.reason)

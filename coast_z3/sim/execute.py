@@ -71,7 +71,7 @@ class Executor:
         robot = self.world.robot(robot_name)
         link = pb.getLinkState(robot.id, robot.tool_link, computeForwardKinematics=True,
                                physicsClientId=self.world.client)
-        tool = Pose(tuple(link[0]), tuple(link[1]))  # type: ignore[arg-type]  # COM frame: constraints use it
+        tool = Pose(tuple(link[0]), tuple(link[1]))  # the COM frame: constraints use it
         relative = multiply(invert(tool), self.world.pose(body))
         child = invert(relative)  # the tool frame seen from the body
         self.constraints[body] = pb.createConstraint(
@@ -100,7 +100,7 @@ class Executor:
                   for name, pose in expected.items()}
         off = {n: e for n, e in errors.items() if e > tolerance}
         if off:
-            worst = max(off, key=off.get)
+            worst = max(off, key=off.__getitem__)
             return ExecutionReport(False, f"{len(off)} body(ies) not where planned; {worst} is "
                                           f"{off[worst]:.3f} m off", errors)
         return ExecutionReport(True, "every body where planned", errors)

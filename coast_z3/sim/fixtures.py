@@ -60,7 +60,8 @@ def add_pot(world: World, name: str, diameter: float = 0.2, height: float = 0.1,
         size = (chord, wall, height) if along_x else (wall, chord, height)
         centre = ((radius + wall / 2) * np.cos(angle), (radius + wall / 2) * np.sin(angle),
                   wall + height / 2)
-        parts.append(Part(tuple(float(v) for v in size), tuple(float(v) for v in centre)))
+        parts.append(Part((float(size[0]), float(size[1]), float(size[2])),
+                          (float(centre[0]), float(centre[1]), float(centre[2]))))
     return world.add_compound(name, parts, position, category="pot", colour=colour)
 
 

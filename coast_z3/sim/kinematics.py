@@ -118,14 +118,22 @@ def _origin(element) -> np.ndarray:
     return m
 
 
+def _link_of(joint: ET.Element, tag: str, urdf: str | Path) -> str:
+    """The link named by a joint's ``<parent>`` or ``<child>`` element."""
+    element = joint.find(tag)
+    link = None if element is None else element.get("link")
+    if link is None:
+        raise ValueError(f"{urdf}: joint {joint.get('name')!r} has no <{tag} link=...>")
+    return link
+
+
 def load_chain(urdf: str | Path, base: str, tip: str, tool: str | None = None) -> Chain:
     """The serial chain ``base`` -> ``tip`` of ``urdf``; ``tool``, a link fixed to the tip
     (or below it through fixed joints), gives the tool offset."""
     root = ET.parse(str(urdf)).getroot()
     by_child = {}
     for joint in root.iter("joint"):
-        child = joint.find("child").get("link")
-        by_child[child] = joint
+        by_child[_link_of(joint, "child", urdf)] = joint
 
     def path(start: str, end: str) -> list:
         joints = []
@@ -135,7 +143,7 @@ def load_chain(urdf: str | Path, base: str, tip: str, tool: str | None = None) -
             if joint is None:
                 raise ValueError(f"{urdf}: no chain from {start!r} to {end!r}")
             joints.append(joint)
-            link = joint.find("parent").get("link")
+            link = _link_of(joint, "parent", urdf)
         return joints[::-1]
 
     def convert(joint) -> ChainJoint:

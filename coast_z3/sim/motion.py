@@ -197,16 +197,16 @@ def shortcut(check: Check, path: np.ndarray, rng: np.random.Generator, *,
     """Random shortcutting: replace the stretch between two random points of the path with a
     straight segment when that is collision-free; ``attempts`` tries, or fewer when
     ``deadline`` (a ``perf_counter`` time) comes first."""
-    path = [np.asarray(q) for q in path]
+    points = [np.asarray(q) for q in path]
     for _ in range(attempts):
-        if len(path) < 3 or time.perf_counter() > deadline:
+        if len(points) < 3 or time.perf_counter() > deadline:
             break
-        i, j = sorted(rng.choice(len(path), size=2, replace=False))
+        i, j = sorted(rng.choice(len(points), size=2, replace=False))
         if j - i < 2:
             continue
-        if _segment_free(check, path[i], path[j], resolution):
-            path = path[:i + 1] + path[j:]
-    return np.array(path)
+        if _segment_free(check, points[i], points[j], resolution):
+            points = points[:i + 1] + points[j:]
+    return np.array(points)
 
 
 def _finish(check: Check, path: np.ndarray, rng: np.random.Generator, begin: float,

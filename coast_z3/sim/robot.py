@@ -7,8 +7,9 @@ numpy; PyBullet holds the collision geometry and the state.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pybullet as pb
@@ -28,7 +29,8 @@ FINGER_OPEN = 0.04
 DEFAULT_IK = IKOptions(iterations=100)
 
 
-class JointInfo(NamedTuple):
+@dataclass(frozen=True, slots=True)
+class JointInfo:
     index: int
     name: str
     kind: int  # pybullet.JOINT_REVOLUTE, JOINT_PRISMATIC, JOINT_FIXED

@@ -78,7 +78,8 @@ def box_grasps(world: World, body: str, *, allowed: Sequence[Vec3] | None = None
                     centre_offset = -approach * max(0.0, size[axis] / 2 - depth) \
                         if depth else np.zeros(3)
                     frame[:3, 3] = centre_offset
-                    grasps.append(Grasp(body, matrix_pose(frame), tuple(approach), pregrasp))
+                    grasps.append(Grasp(body, matrix_pose(frame), (float(approach[0]),
+                                        float(approach[1]), float(approach[2])), pregrasp))
     return grasps
 
 
@@ -120,7 +121,7 @@ def _clear(world: World, body: str, margin: float, ignore: set[str],
 
 def sample_placements(world: World, body: str, region: Region, rng: np.random.Generator, *,
                       yaws: Sequence[float] = (0.0, np.pi / 2), margin: float = 0.002,
-                      attempts: int = 50, ignore: Sequence[str] = ()) -> Iterator[Pose]:
+                      attempts: int = 50, ignore: Sequence[str] = ()) -> Iterator[Pose | None]:
     """Stable, collision-free poses of box ``body`` resting on ``region``: yields until the
     ``attempts`` of one call run out (then yields None once, PDDLStream's "nothing this
     time"), and so on forever. Leaves the world as it was."""

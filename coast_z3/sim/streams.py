@@ -150,11 +150,11 @@ class MotionStreams:
                         continue
                     inward = cartesian_path(robot, start, grasp.tool_pose(lifted), hand,
                                             self.rng)
-                    if not inward.ok:
+                    if inward.path is None:  # not ok
                         continue
                     down = cartesian_path(robot, inward.path[-1], grasp.tool_pose(pose), hand,
                                           self.rng, steps=3)
-                    if not down.ok or not self._carried_free(inward.path, body, grasp):
+                    if down.path is None or not self._carried_free(inward.path, body, grasp):
                         continue
                     path = np.vstack([inward.path, down.path[1:]])
                     found = (_conf(self.robot, start), _trajectory(self.robot, path))
@@ -217,6 +217,8 @@ class MotionStreams:
             self.world.set_pose(body, pose)
             robot = self.world.robot(trajectory.robot)
             if trajectory.holding is not None:
+                if trajectory.grasp is None:
+                    raise SimError(f"a trajectory holding {trajectory.holding} has no grasp")
                 robot.set_configuration(trajectory.path[0])
                 self.world.set_pose(trajectory.holding,
                                     _body_at(robot.tool_pose(), trajectory.grasp))

@@ -123,7 +123,7 @@ class World:
                 orientation=(0.0, 0.0, 0.0, 1.0), *, colour: str = "blue",
                 category: str = "block", fixed: bool = False, mass: float = 0.2) -> BodyInfo:
         """A box of full extents ``size`` centred at ``position``."""
-        return self.add_compound(name, [Part(tuple(size))], position, orientation,
+        return self.add_compound(name, [Part((size[0], size[1], size[2]))], position, orientation,
                                  colour=colour, category=category, fixed=fixed, mass=mass)
 
     def add_compound(self, name: str, parts: Sequence[Part], position: Vec3,
@@ -216,7 +216,7 @@ class World:
     def pose(self, name: str) -> Pose:
         position, orientation = pb.getBasePositionAndOrientation(self.body(name).id,
                                                                  physicsClientId=self.client)
-        return Pose(tuple(position), tuple(orientation))  # type: ignore[arg-type]
+        return Pose(tuple(position), tuple(orientation))
 
     def set_pose(self, name: str, pose: Pose) -> None:
         pb.resetBasePositionAndOrientation(self.body(name).id, pose.position,

@@ -85,7 +85,9 @@ class StreamPDDL:
                 raise StreamError(f"stream_map keys are stream names, got {key!r}",
                                   filename=self.filename)
             by_name[key.lower()] = value
-        for decl in (*self.streams, *self.functions, *self.predicates):
+        every: tuple[StreamDecl | FunctionDecl | PredicateDecl, ...] = (
+            *self.streams, *self.functions, *self.predicates)
+        for decl in every:
             if decl.name not in by_name:
                 kind = type(decl).__name__.replace("Decl", "").lower()
                 raise StreamError(f"{kind} {decl.name!r} has no entry in stream_map "
@@ -247,9 +249,10 @@ def parse_stream_pddl(text: str, filename: str | None = None) -> StreamPDDL:
                 _check_uses(reader, decl[2], domain, set(params),
                             f"{kind[1:]} {fname!r}: {{var}} in its domain {{atom}} is not "
                             "one of its parameters")
-            cls = FunctionDecl if kind == ":function" else PredicateDecl
-            (functions if kind == ":function" else predicates).append(
-                cls(fname, params, domain, decl.line))
+            if kind == ":function":
+                functions.append(FunctionDecl(fname, params, domain, decl.line))
+            else:
+                predicates.append(PredicateDecl(fname, params, domain, decl.line))
         elif kind == ":rule":
             keys = reader.keywords(decl.items[1:], (":inputs", ":domain", ":certified"),
                                    "rule")

@@ -28,7 +28,7 @@ from ..pddl.model import (
 from ..pddl.parser import parse_domain
 from .language import PDDLProblem
 from .optimistic import OptimisticFacts, instantiate
-from .parser import StreamPDDL, parse_stream_pddl
+from .parser import RuleDecl, StreamDecl, StreamPDDL, parse_stream_pddl
 from .session import Session
 
 LOG = logging.getLogger(__name__)
@@ -126,7 +126,6 @@ def externalize_predicates(domain: Domain, streams: StreamPDDL, stream_map: dict
 
     from ..pddl.model import Predicate
     from .generator import from_test
-    from .parser import StreamDecl
 
     declared = {p.name for p in domain.predicates}
     names = {}
@@ -263,9 +262,9 @@ def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None
             facts.append(_atom(fact, session, set()))
         elif value[0].name != TOTAL_COST:  # (total-cost) starts at 0 whatever init says
             numeric[value[0]] = value[1]
+    declared: tuple[StreamDecl | RuleDecl, ...] = (*streams.streams, *streams.rules)
     known = {p.name for p in domain.predicates} | {
-        a.predicate for s in (*streams.streams, *streams.rules)
-        for a in (*s.domain, *s.certified)}
+        a.predicate for s in declared for a in (*s.domain, *s.certified)}
     unknown = sorted({a.predicate for a in facts} - known)
     if unknown:
         LOG.warning("init facts over predicates the domain does not declare are ignored: %s",

@@ -17,7 +17,7 @@ from typing import Any
 
 from ..streams.language import INF, Certificate, PDDLProblem, Solution
 from ..streams.problem import load, problem_pddl
-from .base import ProviderError, VLMConfig, VLMProvider
+from .base import Image, ProviderError, VLMConfig, VLMProvider
 from .context import ReasoningContext
 from .conversation import Conversation
 from .prompts import extract_plan, render, template
@@ -44,6 +44,7 @@ def solve_vlm_only(problem: PDDLProblem, context: ReasoningContext, provider: VL
     failures = 0
     outcomes: list[str] = []
     status, reason = "unsolvable", "no plan"
+    images: tuple[Image, ...]
     prompt, stage, images = first, "plan", (context.image,)
     while True:
         if time.monotonic() > deadline:
@@ -61,7 +62,7 @@ def solve_vlm_only(problem: PDDLProblem, context: ReasoningContext, provider: VL
         outcome = refiner.try_plan(text, filename=f"<plan {talk.prompts}>")
         outcomes.append(outcome.status)
         talk.event("plan outcome", status=outcome.status, reason=outcome.reason)
-        if outcome.status == "solved":
+        if outcome.status == "solved" and outcome.plan is not None:
             stats = _stats(talk, refiner, failures, outcomes, start)
             stats.update(status="solved", reason=outcome.reason, preimage=outcome.preimage)
             facts = [tuple(f) for f in problem.init] + list(outcome.preimage or [])

@@ -14,7 +14,7 @@ from importlib import resources
 
 @cache
 def template(name: str) -> str:
-    return resources.files(__package__).joinpath("prompts", f"{name}.txt").read_text("utf-8")
+    return (resources.files(__package__) / "prompts" / f"{name}.txt").read_text("utf-8")
 
 
 def render(name: str, **values: object) -> str:

@@ -32,13 +32,13 @@ def domain_text(name: str) -> str:
     """The PDDL text of a bundled classical domain."""
     if name not in DOMAINS:
         raise KeyError(f"unknown classical domain {name!r}; known: {', '.join(DOMAINS)}")
-    return resources.files(__package__).joinpath("pddl", f"{name}.pddl").read_text("utf-8")
+    return (resources.files(__package__) / "pddl" / f"{name}.pddl").read_text("utf-8")
 
 
 def domain_path(name: str) -> str:
     """A filesystem path to the bundled domain file (for the command line and Fast Downward)."""
     domain_text(name)  # validates the name
-    return str(resources.files(__package__).joinpath("pddl", f"{name}.pddl"))
+    return str(resources.files(__package__) / "pddl" / f"{name}.pddl")
 
 
 def _rng(seed: int | random.Random) -> random.Random:

@@ -123,7 +123,7 @@ def parts(n: int = 2, seed: int = 0) -> ToyParts:
     def cfree(block, pose, other, other_pose):
         return abs(pose - other_pose) >= (widths[block] + widths[other]) / 2
 
-    init = [("HandEmpty",)]
+    init: list[tuple[object, ...]] = [("HandEmpty",)]
     for name in ("table", "goal"):
         init.append(("Region", regions[name]))
     for block, pose in geometry.poses.items():

@@ -137,7 +137,9 @@ class SatSession:
         wanted: dict[str, Constraint | Z3Callback] = {}
         if constraints is not None:
             self.source = constraints.source
-            for c in (*constraints.constraints, *constraints.callbacks):
+            every: tuple[Constraint | Z3Callback, ...] = (*constraints.constraints,
+                                                          *constraints.callbacks)
+            for c in every:
                 wanted[c.id] = c
         removed = [cid for cid, act in self.active.items()
                    if cid not in wanted or not _same(act.constraint, wanted[cid])]
@@ -219,7 +221,7 @@ class SatSession:
         if not isinstance(expr, z3.BoolRef) or expr.ctx != self.solver.ctx:
             raise PlannerError(f"raw Z3 constraint {constraint.id} must return a z3 Boolean "
                                f"built from v.fact(...) / v.action(...), got {expr!r}")
-        self.solver.add_expr(z3.Or(z3.Not(self.solver.bool(track)), expr))
+        self.solver.add_expr(z3.Or(z3.Not(self.solver.boolean(track)), expr))
 
     # ------------------------------------------------------------------ horizon
     def extend_to(self, horizon: int) -> None:
@@ -375,7 +377,7 @@ class _Z3View:
         constant = self._s.encoding.constant_value.get(f)
         if constant is not None:
             return z3.BoolVal(constant, ctx)
-        return self._s.solver.bool(self._s.encoding.steps[t].facts[f])
+        return self._s.solver.boolean(self._s.encoding.steps[t].facts[f])
 
     def fact(self, predicate: str, *args: str):
         """The fact in the state of this step."""
@@ -393,7 +395,7 @@ class _Z3View:
         index = self._s.helper_index().get(key)
         if index is None:
             return z3.BoolVal(False, self._s.solver.ctx)
-        return self._s.solver.bool(self._s.encoding.steps[self.step].actions[index])
+        return self._s.solver.boolean(self._s.encoding.steps[self.step].actions[index])
 
 
 class SatPlanner:

@@ -63,8 +63,8 @@ class PlanChecker:
                     n = sum(evaluate(x, s) for x in formulas)
                     if (n > bound) if c.at_most else (n < bound):
                         return False
-        for c in self.befores:
-            for firsts, seconds in c.entries:
+        for before in self.befores:
+            for firsts, seconds in before.entries:
                 first_set, second_set = set(firsts), set(seconds)
                 seen = False
                 for a in plan:

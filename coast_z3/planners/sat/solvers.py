@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
 Clause = list[int]
 
@@ -59,7 +59,7 @@ class Z3Solver:
         self.ctx = context if context is not None else z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
         self.declared = 0
-        self._model = None
+        self._model: Any = None  # a z3.ModelRef after a satisfiable solve
         self._core: list[int] = []
         self._bools: dict[int, object] = {}
         self._decls: dict[int, object] = {}  # variable -> raw func_decl pointer (ref held)
@@ -88,7 +88,8 @@ class Z3Solver:
         self._flush()
         self.solver.add(expr)
 
-    def bool(self, var: int):
+    def boolean(self, var: int) -> Any:
+        """The z3 Boolean of DIMACS variable ``var`` in this solver's context."""
         ref = self._bools.get(var)
         if ref is None:
             z3, ctx = self._z3, self.ctx.ref()
@@ -104,7 +105,7 @@ class Z3Solver:
         ms = _remaining_ms(deadline)
         self.solver.set("timeout", ms if ms is not None else 4294967295)
         self.solver.set("max_conflicts", conflicts if conflicts is not None else 4294967295)
-        lits = [self.bool(a) if a > 0 else z3.Not(self.bool(-a)) for a in assumptions]
+        lits = [self.boolean(a) if a > 0 else z3.Not(self.boolean(-a)) for a in assumptions]
         answer = self.solver.check(*lits)
         if answer == z3.sat:
             self._model = self.solver.model()

@@ -41,7 +41,7 @@ def solve_from_pddl(domain_pddl: str, problem_pddl: str, planner: str | None = N
 
     result = create_planner(_backend(planner)).solve(
         task, deadline=time.monotonic() + max_planner_time)
-    if not result.status.solved:
+    if not result.status.solved or result.plan is None:
         return None, INF
     plan = [(a.name, tuple(a.args)) for a in result.plan]
     cost = getattr(result, "cost", None)
