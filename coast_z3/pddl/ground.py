@@ -478,51 +478,66 @@ class _Grounder:
             yield inner
 
     # relaxed truth ------------------------------------------------------------------------
+    # (``type(x) is C`` dispatch, not isinstance: these two are the grounder's inner loop, and
+    # the model's classes are never subclassed)
     def holds(self, cond: Condition, binding: dict[str, str]) -> bool:
         """Truth under the relaxation (negative fluent literals assumed satisfiable)."""
-        if isinstance(cond, Atom):
+        if type(cond) is Atom:
             return (cond.predicate, tuple(binding.get(t, t) for t in cond.args)) in self.reached
-        if isinstance(cond, Not):
+        if type(cond) is Not:
             inner = cond.operand
-            if isinstance(inner, Atom):
+            if type(inner) is Atom:
                 if inner.predicate in self.fluent or inner.predicate in self.derived:
                     return True
                 return (inner.predicate,
                         tuple(binding.get(t, t) for t in inner.args)) not in self.static_true
-            if isinstance(inner, Equal):
+            if type(inner) is Equal:
                 return binding.get(inner.left, inner.left) != binding.get(inner.right,
                                                                           inner.right)
-        elif isinstance(cond, And):
+        elif type(cond) is And:
             return all(self.holds(c, binding) for c in cond.operands)
-        elif isinstance(cond, Or):
+        elif type(cond) is Or:
             return any(self.holds(c, binding) for c in cond.operands)
-        elif isinstance(cond, Equal):
+        elif type(cond) is Equal:
             return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
-        elif isinstance(cond, Truth):
+        elif type(cond) is Truth:
             return True
-        elif isinstance(cond, Falsity):
+        elif type(cond) is Falsity:
             return False
-        elif isinstance(cond, Exists):
+        elif type(cond) is Exists:
             return any(self.holds(cond.body, b) for b in self._existential(cond, binding))
-        elif isinstance(cond, ForAll):
+        elif type(cond) is ForAll:
             return all(self.holds(cond.body, b) for b in self._universal(cond, binding))
         raise TypeError(f"not an NNF condition: {cond!r}")
 
     # ground formulas ----------------------------------------------------------------------
     def instantiate(self, cond: Condition, binding: dict[str, str]) -> GroundFormula:
         """The ground formula, simplified with static facts and reachability."""
-        if isinstance(cond, Atom):
+        if type(cond) is Atom:
             atom, positive = cond, True
-        elif isinstance(cond, Not):
+        elif type(cond) is Not and type(cond.operand) is Atom:
+            atom, positive = cond.operand, False
+        elif type(cond) is And:
+            return conjoin(self.instantiate(c, binding) for c in cond.operands)
+        elif type(cond) is Or:
+            return disjoin(self.instantiate(c, binding) for c in cond.operands)
+        elif type(cond) is Not and type(cond.operand) is Equal:
             inner = cond.operand
-            if not isinstance(inner, Atom):
-                if isinstance(inner, Equal):
-                    return binding.get(inner.left, inner.left) != binding.get(inner.right,
-                                                                              inner.right)
-                raise TypeError(f"not an NNF condition: {cond!r}")
-            atom, positive = inner, False
+            return binding.get(inner.left, inner.left) != binding.get(inner.right, inner.right)
+        elif type(cond) is Equal:
+            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
+        elif type(cond) is Truth:
+            return True
+        elif type(cond) is Falsity:
+            return False
+        elif type(cond) is ForAll:
+            return conjoin(self.instantiate(cond.body, b)
+                           for b in self._universal(cond, binding))
+        elif type(cond) is Exists:
+            return disjoin(self.instantiate(cond.body, b)
+                           for b in self._existential(cond, binding))
         else:
-            return self._compound(cond, binding)
+            raise TypeError(f"not an NNF condition: {cond!r}")
         # a literal: decided by the static facts for a static predicate, false when its atom
         # is unreachable (true when negated)
         key = (atom.predicate, tuple(binding.get(t, t) for t in atom.args))
@@ -531,25 +546,6 @@ class _Grounder:
         if key not in self.reached:
             return not positive
         return Lit(key, positive)
-
-    def _compound(self, cond: Condition, binding: dict[str, str]) -> GroundFormula:
-        if isinstance(cond, And):
-            return conjoin(self.instantiate(c, binding) for c in cond.operands)
-        if isinstance(cond, Or):
-            return disjoin(self.instantiate(c, binding) for c in cond.operands)
-        if isinstance(cond, Equal):
-            return binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
-        if isinstance(cond, Truth):
-            return True
-        if isinstance(cond, Falsity):
-            return False
-        if isinstance(cond, ForAll):
-            return conjoin(self.instantiate(cond.body, b)
-                           for b in self._universal(cond, binding))
-        if isinstance(cond, Exists):
-            return disjoin(self.instantiate(cond.body, b)
-                           for b in self._existential(cond, binding))
-        raise TypeError(f"not an NNF condition: {cond!r}")
 
     # pass 2: relaxed reachability -----------------------------------------------------------
     def relax(self) -> Reachability:
