@@ -58,7 +58,9 @@ def run(quick: bool) -> dict:
             ground_s = _best(lambda d=domain, p=problem: ground(d, p), repeats)
             row = {"task": name, "parse_ms": parse_s * 1e3, "ground_ms": ground_s * 1e3,
                    "facts": task.num_facts, "actions": len(task.actions),
-                   "axioms": len(task.axioms), "reference_parse_ms": None, "speedup": None}
+                   "axioms": len(task.axioms), "reference_parse_ms": None, "speedup": None,
+                   # the grounder's own time per pass (of the first, untimed run)
+                   "pass_ms": {k: v * 1e3 for k, v in task.stats.pass_times.items()}}
             if reference is not None:
                 dpath, ppath = Path(tmp) / f"{name}-d.pddl", Path(tmp) / f"{name}-p.pddl"
                 dpath.write_text(domain_text)
