@@ -278,7 +278,7 @@ def test_coast_with_fast_downward_grounds_only_the_optimistic_task(monkeypatch):
     calls = []
     real_ground = runner.ground
     for module in (runner, coast_queue):  # the optimistic task, and any rewritten set
-        monkeypatch.setattr(module, "ground", lambda *a: calls.append(a) or real_ground(*a))
+        monkeypatch.setattr(module, "ground", lambda *a, **k: calls.append(a) or real_ground(*a, **k))
     result = coast_queue.refine_coast(load(toy.benchmark_problem(2)), "fd", max_time=60)
     assert result.status is RefinementStatus.SOLVED, result.reason
     assert result.stats.planner_calls >= 2 and len(calls) == 1
@@ -384,3 +384,31 @@ def test_coast_solves_the_kinematic_toy_well_inside_the_limit():
     assert solution.stats["refinement_failures"] <= 8
     assert solution.stats["stream_calls"] < 100_000
     assert [a.name for a in solution.plan].count("place") == 2
+
+
+def test_coast_stops_grounding_a_timestep_rewrite_at_its_time_limit():
+    """Grounding the rewrite of 256 timesteps takes ~50 s here (one relaxation round per
+    timestep); the grounder ignored COAST's deadline and the run overran its limit by that
+    much (coast+z3 on Shelf, #13). Now it stops between candidate batches: a timeout."""
+    import time
+
+    from coast_z3.domains import toy
+    from coast_z3.refine import coast_queue
+    from coast_z3.streams.problem import load
+
+    start = time.monotonic()
+    result = coast_queue.refine_coast(load(toy.benchmark_problem(5)), "pysat", max_time=1.0,
+                                      timesteps=256)
+    assert result.status is RefinementStatus.TIMEOUT, result.reason
+    assert "grounding" in result.reason
+    assert time.monotonic() - start < 15  # the limit and the optimistic task, not 50 s
+
+
+def test_coast_asks_the_backend_registry_whether_a_planner_plans_lifted():
+    from coast_z3.planners import LIFTED, backend_info, create_planner, lifted_solver
+
+    assert LIFTED in backend_info("fd").features and LIFTED in backend_info("fd-lama").features
+    assert LIFTED not in backend_info("pysat").features
+    assert lifted_solver("pysat", create_planner("pysat")) is None
+    fd = create_planner("fd")
+    assert lifted_solver("fd", fd) == fd.solve_lifted

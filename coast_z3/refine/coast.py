@@ -306,11 +306,12 @@ def _rewrite_flags(domain: Domain, problem: Problem, blocks: list[Block],
         # ...) instead made Fast Downward's translator split the negated conjunctions: 7 s
         # per call on the toy.
         for flags, when in cleared:
-            condition = when[action.name]
-            if condition is True:
-                effects += [Delete(flag) for flag in flags]
-            elif condition is not False:
-                effects.append(When(condition, AndEffect(tuple(Delete(f) for f in flags))))
+            clears = when[action.name]
+            if isinstance(clears, bool):
+                if clears:
+                    effects += [Delete(flag) for flag in flags]
+            else:
+                effects.append(When(clears, AndEffect(tuple(Delete(f) for f in flags))))
         effects += [When(condition, Add(flag)) for flag, condition in advanced.items()]
         precondition = action.precondition
         if extra_pre[action.name]:

@@ -24,6 +24,7 @@ from typing import Any
 
 from ..errors import OptionError
 from ..pddl.ground import ground
+from ..planners import backend_options, lifted_solver
 from ..planners.base import PlanStatus
 from ..streams.problem import LoadedProblem
 from .coast import (
@@ -103,13 +104,13 @@ class CoastQueue:
         run.optimistic_results = len(self.facts.results)
         self.by_key = {(a.name, a.args): a for a in self.base.actions}
         planner, planner_options = run.planner, run.planner_options
-        if planner in ("fd", "fd-lama"):
+        if "invariant_time_limit" in backend_options(planner):
             # Fast Downward's invariant synthesis runs for minutes on the rewritten domains
             # (0-ary prefix flags under conditional effects; 7 s -> timeouts on the toy)
             planner_options.setdefault("invariant_time_limit", 1.0)
         run.start_planner()
         task_planner = run.task_planner
-        lifted = getattr(task_planner, "solve_lifted", None)  # Fast Downward grounds for itself
+        lifted = lifted_solver(planner, task_planner)  # Fast Downward grounds for itself
         self.lifted = lifted
 
     def stats(self) -> CoastStats:
@@ -143,7 +144,7 @@ class CoastQueue:
                     task = coast_rewrite(run.loaded.domain, self.problem, list(blocks),
                                          encoding=self.encoding, timesteps=horizon.get(blocks))
                     if lifted is None:
-                        task = ground(*task)
+                        task = ground(*task, deadline=run.deadline)
                 tasks[blocks] = task
             with run.clock.phase("planning"):
                 if lifted is not None:
@@ -151,8 +152,8 @@ class CoastQueue:
                     steps = planned.steps
                 else:
                     planned = run.task_planner.solve(task, None, deadline=run.deadline)
-                    steps = None if planned.plan is None else [(a.name, a.args)
-                                                               for a in planned.plan]
+                    steps = None if planned.plan is None else tuple(
+                        (a.name, a.args) for a in planned.plan)
             run.planner_calls += 1
             status = planned.status
             # only "no plan that short" asks for more timesteps; a timeout or an error is final

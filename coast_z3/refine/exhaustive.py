@@ -91,7 +91,7 @@ class Exhaustive:
                           tuple(sorted((f for f in facts if f.predicate in declared), key=str)),
                           goal=loaded.goal)
         with run.clock.phase("grounding"):
-            task = ground(loaded.domain, problem)
+            task = ground(loaded.domain, problem, deadline=run.deadline)
         with run.clock.phase("planning"):
             planned = run.task_planner.solve(task, None, deadline=run.deadline)
         run.planner_calls += 1
@@ -144,6 +144,7 @@ class Exhaustive:
                 drawn[key] = drawn.get(key, 0) + 1
                 if not stream.outputs:
                     done.add(key)  # a test that held: its facts are known for good
+            assert outputs is not None
             full = dict(binding)
             full.update(zip(stream.outputs, (loaded.session.intern(v) for v in outputs)))
             for atom in stream.certified:

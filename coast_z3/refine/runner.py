@@ -20,6 +20,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from ..errors import GroundingTimeout
 from ..pddl.ground import ground
 from ..pddl.model import Atom, Problem
 from ..pddl.task import GroundAction, GroundTask
@@ -109,7 +110,7 @@ class RefinementRun:
             problem, facts = optimistic_problem(self.loaded, level, names=names,
                                                 exclude=exclude)
         with self.clock.phase("grounding"):
-            return problem, facts, ground(self.loaded.domain, problem)
+            return problem, facts, ground(self.loaded.domain, problem, deadline=self.deadline)
 
     def start_planner(self) -> None:
         with self.clock.phase("planning"):  # a backend's first use imports its solver
@@ -178,9 +179,16 @@ def run_refinement(loaded: LoadedProblem, strategy: Strategy, planner: str, *,
     run = RefinementRun(loaded, planner, max_time=max_time, max_failures=max_failures,
                         attempts=attempts, max_level=max_level, fail_fast=fail_fast,
                         clock=clock, planner_options=dict(planner_options or {}))
-    strategy.prepare(run)
+    grounding_timeout = Outcome(RefinementStatus.TIMEOUT,
+                                f"time limit of {max_time} s reached while grounding")
+    try:  # a Ctrl-C here is the caller's: nothing has been tried yet
+        strategy.prepare(run)
+    except GroundingTimeout:  # the optimistic task took longer to ground than the limit
+        return run.finish(grounding_timeout, strategy)
     try:
         outcome = strategy.run(run)
+    except GroundingTimeout:  # a task (COAST's timestep rewrite) took longer to ground
+        outcome = grounding_timeout
     except KeyboardInterrupt:
         outcome = Outcome(RefinementStatus.INTERRUPTED,
                           "interrupted (Ctrl-C); the stats so far are kept")
