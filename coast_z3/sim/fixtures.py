@@ -3,7 +3,8 @@
 Each builder adds one named body to a :class:`World` and returns its :class:`BodyInfo`. A
 container is a floor and four walls (its inside is a placement region: :func:`inside`); a pot
 is a round floor and a ring of wall segments, so that a lid can cover it and a ladle-sized
-object fits in it; a plate is a thin disc; a lid is a movable disc with a knob on top.
+object fits in it; a plate is a thin disc; a lid is a movable disc with a knob on top; a box
+lid (:func:`add_box_lid`) is an upside-down box with a knob that closes a container.
 """
 
 from __future__ import annotations
@@ -79,3 +80,44 @@ def add_lid(world: World, name: str, diameter: float = 0.22, position=(0.5, 0.0,
              Part(tuple(knob), (0.0, 0.0, thickness + knob[2] / 2))]
     return world.add_compound(name, parts, position, category="lid", colour=colour,
                               fixed=False, mass=mass)
+
+
+#: the parts of a box lid from :func:`add_box_lid`, in order
+LID_PLATE, LID_KNOB = 0, 5
+
+
+def add_box_lid(world: World, name: str, container: str, position=(0.5, -0.4, 0.0),
+                skirt: float = 0.09, knob=(0.03, 0.04, 0.04), colour: str = "brown",
+                mass: float = 0.4) -> BodyInfo:
+    """A box lid for ``container`` (from :func:`add_container`): a plate the container's
+    outer size, four skirt walls under it the container's walls' size in plan and ``skirt``
+    tall, and a box knob on top to grasp it by (part :data:`LID_KNOB`). Closed, the skirt
+    stands on the container's rim, so the closed box's inner height is the container's wall
+    height plus ``skirt``. ``position`` is where the skirt's underside stands (upright, on
+    the table). The body frame's origin is the skirt's underside centre."""
+    info = world.body(container)
+    if info.category != "container" or len(info.parts) != 5:
+        raise SimError(f"{container!r} is not a container made by add_container")
+    floor, east, west, north, south = info.parts
+    wall = east.size[0]
+    outer_x, outer_y, plate = floor.size[0], floor.size[1], floor.size[2]
+    parts = [Part((outer_x, outer_y, plate), (0.0, 0.0, skirt + plate / 2)),
+             Part((wall, east.size[1], skirt), (east.offset[0], 0.0, skirt / 2)),
+             Part((wall, west.size[1], skirt), (west.offset[0], 0.0, skirt / 2)),
+             Part((outer_x, wall, skirt), (0.0, north.offset[1], skirt / 2)),
+             Part((outer_x, wall, skirt), (0.0, south.offset[1], skirt / 2)),
+             Part(tuple(knob), (0.0, 0.0, skirt + plate + knob[2] / 2))]
+    return world.add_compound(name, parts, position, category="lid", colour=colour,
+                              fixed=False, mass=mass)
+
+
+def closing_pose(world: World, lid: str, container: str, lift: float = 0.0):
+    """Where ``lid`` (from :func:`add_box_lid`) closes ``container``: its skirt on the rim,
+    ``lift`` above it (a placement margin)."""
+    from .geometry import Pose
+
+    info = world.body(container)
+    pose = world.pose(container)
+    rim = info.parts[1].offset[2] + info.parts[1].size[2] / 2  # a wall's top, body frame
+    x, y, z = pose.position
+    return Pose((float(x), float(y), float(z + rim + lift)), pose.orientation)

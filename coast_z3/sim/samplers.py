@@ -1,10 +1,12 @@
 """Grasps of boxes and placements of boxes: on a surface, inside a container, on a block.
 
 A :class:`Grasp` is the tool's pose in the object's frame, with the approach direction (the
-tool's z axis: from the gripper into the object) and a pre-grasp distance back along it. Box
-grasps come from the faces the fingers can span (the Panda opens 8 cm), two finger
+tool's z axis: from the gripper into the object) and a pre-grasp distance back along it.
+:func:`box_grasps` come from the faces the fingers can span (the Panda opens 8 cm), two finger
 orientations each; ``allowed`` keeps only approaches within ``tolerance`` of the given world
 directions, e.g. ``[(1, 0, 0)]`` for a shelf open towards -x (the gripper moves in +x).
+:func:`top_grasps` hold a box, or one box part of a compound body (a lid's knob), from above
+near its top face (a slab thinner than the fingertips' reach below the tool point).
 Placements sample the footprint uniformly inside a region of a support's top surface, with a
 yaw from ``yaws``, and keep only poses that are clear of every other body.
 """
@@ -82,6 +84,43 @@ def box_grasps(world: World, body: str, *, allowed: Sequence[Vec3] | None = None
     return grasps
 
 
+def top_grasps(world: World, body: str, *, part: int | None = None, below_top: float = 0.01,
+               finger_axes: Sequence[int] = (0, 1), pregrasp: float = 0.08) -> list[Grasp]:
+    """Grasps from above of box ``body``, or of one box ``part`` of a compound body (a lid's
+    knob): the tool points down the body's -z with its point ``below_top`` under the part's
+    top face, the fingers closing along a body axis of ``finger_axes`` that the hand spans.
+    Why not :func:`box_grasps`: its tool point is the body's centre, and the Panda's
+    fingertips reach 1.1 cm below the tool point, so on a slab thinner than about 3 cm they
+    would go through the surface it lies on; a grasp near the top face holds a slab (and a
+    knob) by the band the fingers reach. The body frame is the upright one (z up)."""
+    info = world.body(body)
+    if part is None:
+        if len(info.parts) != 1:
+            raise SimError(f"{body!r} has {len(info.parts)} parts: name the part to grasp")
+        part = 0
+    if not 0 <= part < len(info.parts):
+        raise SimError(f"{body!r} has parts 0 to {len(info.parts) - 1}, not {part}")
+    box = info.parts[part]
+    if box.cylinder:
+        raise SimError(f"part {part} of {body!r} is a cylinder, not a box")
+    size = np.array(box.size)
+    if not 0.0 <= below_top <= size[2]:
+        raise SimError(f"below_top {below_top} is outside the part's height {size[2]}")
+    grasps: list[Grasp] = []
+    z = np.array([0.0, 0.0, -1.0])
+    for finger in finger_axes:
+        if finger not in (0, 1) or size[finger] > MAX_OPENING:
+            continue
+        for flip in (1.0, -1.0):
+            y = np.zeros(3)
+            y[finger] = flip
+            frame = np.eye(4)
+            frame[:3, :3] = np.column_stack([np.cross(y, z), y, z])
+            frame[:3, 3] = np.add(box.offset, (0.0, 0.0, size[2] / 2 - below_top))
+            grasps.append(Grasp(body, matrix_pose(frame), tuple(z), pregrasp))
+    return grasps
+
+
 @dataclass(frozen=True, slots=True)
 class Region:
     """A rectangle on a horizontal surface at height ``z``: where footprints may go."""
@@ -118,6 +157,13 @@ def _clear(world: World, body: str, margin: float, ignore: set[str],
     return True
 
 
+def is_clear(world: World, body: str, margin: float, *, ignore: Sequence[str] = (),
+             support: str | None = None) -> bool:
+    """``body`` where it is now keeps ``margin`` from every other body and robot (but
+    ``ignore``); ``support`` may touch it (not go into it by more than ``margin``)."""
+    return _clear(world, body, margin, set(ignore), support)
+
+
 def sample_placements(world: World, body: str, region: Region, rng: np.random.Generator, *,
                       yaws: Sequence[float] = (0.0, np.pi / 2), margin: float = 0.002,
                       attempts: int = 50, ignore: Sequence[str] = ()) -> Iterator[Pose]:
@@ -149,6 +195,62 @@ def sample_placements(world: World, body: str, region: Region, rng: np.random.Ge
                     found = pose.rounded(5)
                     break
         yield found
+
+
+def packed_placements(world: World, body: str, region: Region, rng: np.random.Generator, *,
+                      axis: int = 1, centre: float | None = None, gap: float = 0.006,
+                      end_gap: float | None = None, margin: float = 0.002,
+                      random_tries: int = 20,
+                      ignore: Sequence[str] = ()) -> Iterator[Pose | None]:
+    """Poses of upright box ``body`` (yaw 0) resting on ``region``, tried in the order a
+    person packs a row: at ``centre`` along ``axis`` (default the region's middle), flush
+    with the region's two ends (``end_gap`` from them, default ``gap``: a container's walls),
+    flush (``gap`` apart) with each body already in the row,
+    then ``random_tries`` uniform draws; across ``axis`` the footprint is centred in the
+    region. The footprint may reach past the region's ends along ``axis`` only when the
+    region is shorter than it (a block on a block of its own length): stability is then a
+    physics question (:mod:`.stability`), not this sampler's. Yields each clear pose once,
+    then None (PDDLStream's "nothing this time") at the end of every pass."""
+    info = world.body(body)
+    size = np.array(info.size)
+    other = 1 - axis
+    half = size[:2] / 2
+    low, high = np.array(region.low, dtype=float), np.array(region.high, dtype=float)
+    end = gap if end_gap is None else end_gap
+    lo = low[axis] + half[axis] + end
+    hi = high[axis] - half[axis] - end
+    if hi < lo:
+        lo = hi = (low[axis] + high[axis]) / 2
+    across = (low[other] + high[other]) / 2
+    z = region.z + size[2] / 2 + margin
+    skip = set(ignore) | {body}
+    while True:
+        found: list[Pose] = []
+        with world.preserved():  # the pass's poses first: the world is restored before a yield
+            candidates = [(lo + hi) / 2 if centre is None else float(np.clip(centre, lo, hi)),
+                          lo, hi]
+            for name in world.bodies:
+                if name in skip or name == region.support:
+                    continue
+                b_low, b_high = world.bounds(name)
+                if b_high[2] <= region.z + 1e-6 or b_low[2] >= z + size[2] / 2:
+                    continue  # not in this layer
+                candidates += [b_high[axis] + gap + half[axis], b_low[axis] - gap - half[axis]]
+            candidates += list(rng.uniform(lo, hi, size=random_tries)) if hi > lo else []
+            seen: set[float] = set()
+            for value in candidates:
+                value = round(float(value), 5)
+                if value in seen or not lo - 1e-9 <= value <= hi + 1e-9:
+                    continue
+                seen.add(value)
+                position = [0.0, 0.0, z]
+                position[axis], position[other] = value, across
+                pose = Pose(tuple(position), (0.0, 0.0, 0.0, 1.0)).rounded(5)
+                world.set_pose(body, pose)
+                if _clear(world, body, margin, set(ignore), region.support):
+                    found.append(pose)
+        yield from found
+        yield None
 
 
 def stacking_region(world: World, below: str, inset: float = 0.0) -> Region:

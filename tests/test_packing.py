@@ -1,0 +1,85 @@
+"""Packing: the sim pieces it needs (box lid, top grasps, row placements, the physics check)
+and the domain (its problems, its geometric failures, the reference file, end to end)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coast_z3.errors import SimError
+from coast_z3.sim import fixtures
+from coast_z3.sim.fixtures import inside
+from coast_z3.sim.geometry import Pose
+from coast_z3.sim.samplers import box_grasps, packed_placements, top_grasps
+from coast_z3.sim.stability import check_stability
+from coast_z3.sim.world import World
+
+
+def _box_world() -> World:
+    world = World()
+    fixtures.add_table(world)
+    fixtures.add_container(world, "box", inner=(0.16, 0.28, 0.03), position=(0.5, 0.0, 0.0))
+    fixtures.add_box_lid(world, "lid", "box", position=(0.4, -0.42, 0.0))
+    return world
+
+
+def test_box_lid_closes_the_box_and_is_grasped_by_its_knob():
+    world = _box_world()
+    with pytest.raises(SimError, match="2 parts|6 parts"):
+        box_grasps(world, "lid")
+    with pytest.raises(SimError, match="name the part"):
+        top_grasps(world, "lid")
+    grasps = top_grasps(world, "lid", part=fixtures.LID_KNOB, below_top=0.015)
+    knob = world.body("lid").parts[fixtures.LID_KNOB]
+    assert grasps and all(g.approach_local == (0.0, 0.0, -1.0) for g in grasps)
+    top = knob.offset[2] + knob.size[2] / 2
+    assert all(g.tool_in_body.position[2] == pytest.approx(top - 0.015) for g in grasps)
+    closed = fixtures.closing_pose(world, "lid", "box", lift=0.002)
+    assert closed.position[2] == pytest.approx(0.01 + 0.03 + 0.002)  # on the rim
+    report = check_stability(world, ["lid"], poses=[("lid", closed)])
+    assert report.stable, report.reason
+    assert world.pose("lid").position[1] == pytest.approx(-0.42)  # the check put it back
+
+
+def test_top_grasps_hold_a_slab_near_its_top_and_refuse_what_the_hand_cannot_span():
+    world = _box_world()
+    world.add_box("slab", (0.06, 0.26, 0.025), (0.5, 0.3, 0.0125))
+    grasps = top_grasps(world, "slab", below_top=0.004)
+    assert len(grasps) == 2  # across the 6 cm width, two wrist turns; not across 26 cm
+    assert all(g.tool_in_body.position[2] == pytest.approx(0.0085) for g in grasps)
+    world.add_box("wide", (0.2, 0.2, 0.02), (0.5, 0.6, 0.01))
+    assert top_grasps(world, "wide") == []
+
+
+def test_stability_sees_an_overhanging_block_fall_and_a_lid_on_a_tall_stack_tip():
+    world = _box_world()
+    world.add_box("big", (0.06, 0.08, 0.07), (0.5, 0.0, 0.047))
+    world.add_box("small", (0.06, 0.08, 0.04), (0.5, 0.0, 0.104))
+    assert check_stability(world, ["big", "small"]).stable
+    report = check_stability(world, ["small"], poses=[("small", Pose((0.5, 0.065, 0.104)))])
+    assert not report.stable and "small fell" in report.reason
+    # a second small block makes the column taller than the closed box: the lid tips
+    world.add_box("small2", (0.06, 0.08, 0.04), (0.5, 0.0, 0.146))
+    closed = fixtures.closing_pose(world, "lid", "box", lift=0.002)
+    assert not check_stability(world, ["lid", "big", "small", "small2"],
+                               poses=[("lid", closed)]).stable
+    with pytest.raises(SimError, match="no body"):
+        check_stability(world, ["nothing"])
+
+
+def test_packed_placements_fill_a_row_flush_and_then_run_out():
+    world = _box_world()
+    region = inside(world, "box")
+    rng = np.random.default_rng(0)
+    placed = []
+    for i in range(4):
+        world.add_box(f"b{i}", (0.06, 0.08, 0.05), (0.3, 0.5 + 0.1 * i, 0.025))
+        pose = next(packed_placements(world, f"b{i}", region, rng))
+        if pose is None:
+            break
+        world.set_pose(f"b{i}", pose)
+        placed.append(pose)
+    assert len(placed) == 3  # 3 x 8 cm and the gaps fit in 28 cm; a fourth does not
+    ys = sorted(p.position[1] for p in placed)
+    assert all(b - a >= 0.08 + 0.006 - 1e-6 for a, b in zip(ys, ys[1:]))
+    assert all(p.position[0] == pytest.approx(0.5) for p in placed)  # centred across
