@@ -1,7 +1,9 @@
-"""Shelf benchmark: the 30 problems of the paper's Shelf domain, by number of blocks.
+"""Shelf benchmark: the 30 problems of the paper's Shelf domain, by number of blocks
+(``--domain packing``: Packing's 30, by number of items; any domain with a benchmark set and
+a reference file).
 
-    python benchmarks/shelf.py [--methods M,M] [--seeds 0,1,...] [--max-time S]
-                               [--execute] [--out FILE.jsonl]
+    python benchmarks/shelf.py [--domain shelf|packing] [--methods M,M] [--seeds 0,1,...]
+                               [--sizes N,N] [--max-time S] [--execute] [--out FILE.jsonl]
 
 For each problem and method (``viz-coast`` with the domain's hand-written reference
 constraints; ``coast+fd``, ``coast+z3``, ``incremental`` without constraints) it records
@@ -29,17 +31,24 @@ from pathlib import Path
 METHODS = ("viz-coast", "coast+fd", "coast+z3", "incremental")
 
 
-def run_one(index: int, method: str, max_time: float, rules_path: str, execute: bool) -> dict:
+def _module(domain: str):
+    import importlib
+
+    return importlib.import_module(f"coast_z3.domains.{domain}")
+
+
+def run_one(index: int, method: str, max_time: float, rules_path: str, execute: bool,
+            domain: str = "shelf") -> dict:
     import coast_z3
-    from coast_z3.domains import shelf
     from coast_z3.domains.registry import get_domain
 
-    blocks, seed = shelf.BENCHMARK[index]
-    solution = coast_z3.solve(shelf.benchmark_problem(index), method=method,
+    module = _module(domain)
+    size, seed = get_domain(domain).problem_sizes(index), module.BENCHMARK[index][1]
+    solution = coast_z3.solve(module.benchmark_problem(index), method=method,
                               max_time=max_time,
                               constraints=rules_path if method == "viz-coast" else None)
     s = solution.stats
-    row = {"problem": index, "blocks": blocks, "seed": seed, "method": method,
+    row = {"problem": index, "blocks": size, "seed": seed, "method": method,
            "planner": s.get("planner"), "solved": solution.plan is not None,
            "status": s["status"], "refinement_failures": s["refinement_failures"],
            "planning_time_s": round(s["planning_time_s"], 4),
@@ -47,8 +56,10 @@ def run_one(index: int, method: str, max_time: float, rules_path: str, execute: 
            "total_time_s": round(s["total_time_s"], 4), "planner_calls": s["planner_calls"],
            "plan_length": len(solution.plan) if solution.plan else None,
            "constraints": "reference (hand-written)" if method == "viz-coast" else "none"}
+    if domain != "shelf":  # "blocks" is the size column (Packing: items)
+        row = {"domain": domain, **row}
     if execute and solution.plan is not None:
-        run = get_domain("shelf").execute(index, solution.plan, None)
+        run = get_domain(domain).execute(index, solution.plan, None)
         row["execution"] = {"ok": bool(run.ok), "reason": run.reason}
     return row
 
@@ -63,12 +74,12 @@ def _median(rows: list[dict], key: str) -> float | None:
     return statistics.median(r[key] for r in rows) if rows else None
 
 
-def table(rows: list[dict]) -> str:
+def table(rows: list[dict], size_name: str = "blocks") -> str:
     """Per size and method: solved/n, median failures, median planning, sampling, total s;
     then the planning-time ratio coast+fd / viz-coast per size."""
     methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
     sizes = sorted({r["blocks"] for r in rows})
-    head = ("| blocks | " + " | ".join(methods)
+    head = (f"| {size_name} | " + " | ".join(methods)
             + " | plan time coast+fd / viz-coast |")
     lines = ["Cells: solved/run, median refinement failures, median planning / sampling / "
              "total s (executed plans ok, where replayed).", "", head,
@@ -110,47 +121,58 @@ def _ratio(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--domain", default="shelf", help="shelf (default) or packing")
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--seeds", default="0,1,2,3,4",
-                        help="which of the 5 problems of each size (benchmark seeds)")
-    parser.add_argument("--sizes", default="3,4,5,6,7,8")
+                        help="which problems of each size (benchmark seeds; Shelf has 5 a "
+                        "size, Packing 7-8)")
+    parser.add_argument("--sizes", default=None, help="default: every size of the domain")
     parser.add_argument("--max-time", type=float, default=60.0)
     parser.add_argument("--execute", action="store_true",
                         help="replay every solved plan with physics")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
-    from coast_z3.domains import shelf
+    from coast_z3.domains.registry import domain_names, get_domain
+
+    if args.domain not in domain_names() or args.domain == "toy":
+        parser.error(f"unknown domain {args.domain!r}")
+    module = _module(args.domain)
+    sizes_of = get_domain(args.domain).problem_sizes
+    size_name = "blocks" if args.domain == "shelf" else "items"
 
     methods = [m for m in args.methods.split(",") if m]
     unknown = sorted(set(methods) - set(METHODS))
     if unknown:
         parser.error(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
     seeds = {int(s) for s in args.seeds.split(",")}
-    sizes = {int(s) for s in args.sizes.split(",")}
-    problems = [i for i, (blocks, seed) in enumerate(shelf.BENCHMARK)
-                if seed in seeds and blocks in sizes]
+    every = range(len(module.BENCHMARK))
+    sizes = ({int(s) for s in args.sizes.split(",")} if args.sizes
+             else {sizes_of(i) for i in every})
+    problems = [i for i in every
+                if module.BENCHMARK[i][1] in seeds and sizes_of(i) in sizes]
     out = Path(args.out) if args.out else Path(tempfile.gettempdir()) / (
-        f"coast-z3-shelf-{os.getpid()}.jsonl")
+        f"coast-z3-{args.domain}-{os.getpid()}.jsonl")
     rows = _load(out)
     done = {(r["problem"], r["method"]) for r in rows}
     with tempfile.TemporaryDirectory() as tmp:
-        rules = Path(tmp) / "shelf_reference_constraints.py"
-        rules.write_text(shelf.REFERENCE_CONSTRAINTS, encoding="utf-8")
+        rules = Path(tmp) / f"{args.domain}_reference_constraints.py"
+        rules.write_text(module.REFERENCE_CONSTRAINTS, encoding="utf-8")
         with out.open("a", encoding="utf-8") as sink:
             for index in problems:
                 for method in methods:
                     if (index, method) in done:
                         continue
-                    row = run_one(index, method, args.max_time, str(rules), args.execute)
+                    row = run_one(index, method, args.max_time, str(rules), args.execute,
+                                  args.domain)
                     rows.append(row)
                     sink.write(json.dumps(row) + "\n")
                     sink.flush()
-                    print(f"problem {index:2d} ({row['blocks']} blocks) {method:>11}: "
+                    print(f"problem {index:2d} ({row['blocks']} {size_name}) {method:>11}: "
                           f"{row['status']}, {row['refinement_failures']} failures, "
                           f"{row['total_time_s']:.2f} s"
                           + (f", execution {'ok' if row['execution']['ok'] else 'FAILED'}"
                              if "execution" in row else ""), file=sys.stderr, flush=True)
-    print(table(rows))
+    print(table(rows, size_name))
     print(f"\nrows: {out}", file=sys.stderr)
     return 0
 

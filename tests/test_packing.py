@@ -83,3 +83,93 @@ def test_packed_placements_fill_a_row_flush_and_then_run_out():
     ys = sorted(p.position[1] for p in placed)
     assert all(b - a >= 0.08 + 0.006 - 1e-6 for a, b in zip(ys, ys[1:]))
     assert all(p.position[0] == pytest.approx(0.5) for p in placed)  # centred across
+
+
+# ---------------------------------------------------------------------------- the domain
+def test_benchmark_set_is_fixed_sorted_and_fits():
+    from coast_z3.domains import packing
+
+    sizes = [len(kinds) for kinds, _ in packing.BENCHMARK]
+    assert sizes == sorted(sizes) and [sizes.count(n) for n in (3, 4, 5, 6)] == [7, 8, 8, 7]
+    assert packing.composition(5, 3) == packing.composition(5, 3)
+    assert all(packing.fits(kinds) for kinds, _ in packing.BENCHMARK)
+    assert any("slab" in kinds for kinds, _ in packing.BENCHMARK)
+    assert any("slab" not in kinds for kinds, _ in packing.BENCHMARK)
+    assert not packing.fits(("big", "big", "big", "big"))  # two big ones never stack
+    with pytest.raises(ValueError, match="3 to 6 items"):
+        packing.composition(7, 0)
+
+
+def test_domain_is_blind_to_volume():
+    """No action precondition and no stream declaration reads an item's kind: only the
+    constraints file may; the stream code never names one either."""
+    from coast_z3.domains import packing
+    from coast_z3.domains.packing import streams
+    from coast_z3.streams.problem import load
+
+    loaded = load(packing.benchmark_problem(1))
+    kinds = ("slab", "block", "bigblock", "smallblock")
+    for action in loaded.domain.actions:
+        text = str(action.precondition).lower()
+        assert not any(f"'{k}'" in text or f"({k} " in text for k in kinds), action.name
+    assert not any(f"({k} " in packing.STREAM_PDDL.lower() for k in kinds)
+    with open(streams.__file__, encoding="utf-8") as handle:
+        source = handle.read()
+    assert not any(k in source for k in ("BigBlock", "SmallBlock", "scene.items["))
+
+
+def test_a_full_floor_and_a_tall_stack_fail_geometrically():
+    """The same streams succeed or fail by where the state puts the items (the fluents)."""
+    from coast_z3.domains import packing
+    from coast_z3.domains.packing.streams import PackingStreams
+
+    problem = packing.problem(("big", "small", "small", "small"), 0)
+    world = problem.world
+    streams = PackingStreams(world, problem.scene, np.random.default_rng(0))
+    state: list[tuple] = []
+    for name in ("small1", "small2", "small3"):
+        (pose,) = next(streams.sample_floor(name, fluents=state))
+        state.append(("atpose", name, pose))
+    assert next(streams.sample_floor("big1", fluents=state)) is None  # the row is full
+    assert next(streams.sample_lid("lid", fluents=state)) is not None
+    (on_top,) = next(streams.sample_stack("big1", "small1", fluents=state))
+    taller = [*state, ("atpose", "big1", on_top)]
+    assert next(streams.sample_lid("lid", fluents=taller)) is not None  # 4 + 7 cm fit
+    (third,) = next(streams.sample_stack("small2", "big1", fluents=[
+        f for f in taller if f[1] != "small2"]))
+    tallest = [f for f in taller if f[1] != "small2"] + [("atpose", "small2", third)]
+    assert next(streams.sample_lid("lid", fluents=tallest)) is None  # 15 cm do not
+    assert list(streams.sample_stack("big1", "big1", fluents=state)) == []
+
+
+def test_reference_file_loads_through_the_sandbox_and_is_labelled():
+    from coast_z3.constraints.loader import load_constraints
+    from coast_z3.domains import packing
+    from coast_z3.streams.problem import load, named_problem
+
+    assert "HAND-WRITTEN" in packing.REFERENCE_CONSTRAINTS
+    loaded = load(packing.benchmark_problem(8))
+    with packing.reference_constraints_path() as path:
+        rules = load_constraints(path, loaded.domain, named_problem(loaded), trusted=False)
+    assert {"slab-covers-floor", "floor-row", "two-high", "one-on-a-block"} <= {
+        c.id for c in rules.constraints}
+
+
+def test_a_small_packing_problem_end_to_end():
+    """Plan with the reference file, refine (fluent placements read the poses the earlier
+    steps bound: before stream plans ordered fluent results by first use, the second floor
+    placement read an unbound pose and raised), then replay in physics."""
+    from coast_z3.domains import packing
+    from coast_z3.domains.registry import get_domain
+    from coast_z3.refine.solve import solve
+
+    domain = get_domain("packing")
+    with packing.reference_constraints_path() as path:
+        solution = solve(domain.problem(1), method="viz-coast", constraints=str(path),
+                         max_time=120)
+    assert solution.plan is not None and solution.stats["refinement_failures"] == 0
+    names = [a.name for a in solution.plan]
+    assert names[:2] == ["pick", "place-floor"] and names[-1] == "place-lid"
+    assert solution.plan[1].args[0] == "slab"  # the slab covers the floor
+    run = domain.execute(1, solution.plan, None)
+    assert run.ok, run.reason

@@ -4,7 +4,7 @@ check`` need to know about a domain, behind one small record.
 A domain contributes its benchmark problems (indices sorted by size), the picture and text
 description of a problem's scene, the grasp specification, its hand-written reference
 constraints file and, for a simulated domain, a physics replay of a plan. The bundled domains
-(toy, Shelf; Packing and Cooking later) and a user's own register the same way:
+(toy, Shelf, Packing; Cooking later) and a user's own register the same way:
 ``register_domain(name, factory)``, where ``factory()`` builds the :class:`BundledDomain`
 when the domain is first asked for (so listing domains imports no simulator).
 """
@@ -84,7 +84,25 @@ def _shelf() -> BundledDomain:
         lambda i: shelf.BENCHMARK[i][0])
 
 
-_FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy, "shelf": _shelf}
+def _packing() -> BundledDomain:
+    from . import packing
+    from .packing import execute, picture
+
+    def execute_plan(index: int, plan: Sequence, gif: str | None = None):
+        return execute.execute(*packing.BENCHMARK[index], plan, gif)
+
+    return BundledDomain(
+        "packing", "the paper's Packing: slabs, big and small blocks into a box, then its "
+        "lid (PyBullet, one Panda)",
+        len(packing.BENCHMARK), packing.benchmark_problem,
+        lambda i: picture.render_png(*packing.BENCHMARK[i]),
+        lambda i: picture.describe(*packing.BENCHMARK[i]),
+        packing.GRASP_SPECIFICATION, packing.REFERENCE_CONSTRAINTS, execute_plan,
+        lambda i: len(packing.BENCHMARK[i][0]))
+
+
+_FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy, "shelf": _shelf,
+                                                      "packing": _packing}
 
 
 def register_domain(name: str, factory: Callable[[], BundledDomain], *,

@@ -256,24 +256,30 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
     ``goal``: what the goal relies on after the last step joins the stream plan too (a goal
     ``(In b r)`` derived from ``(Contain b p r)`` needs the result that certifies it)."""
     needed: dict[tuple[str, tuple[str, ...], int], StreamResult] = {}
-    stack: list[Atom] = []
+    first_step: dict[tuple[str, tuple[str, ...], int], int] = {}  # the step relying on it first
+    stack: list[tuple[Atom, int]] = []
     for step, (name, args) in enumerate(plan):
-        stack.extend(relied_atoms(domain, name, args,
-                                  None if states is None else states[step]))
+        stack.extend((atom, step) for atom in relied_atoms(
+            domain, name, args, None if states is None else states[step]))
     if goal is not None:
+        atoms: list[Atom] = []
         if states is not None and len(states) > len(plan):
-            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, stack)
+            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, atoms)
         else:
-            _condition_atoms(goal, {}, stack)
+            _condition_atoms(goal, {}, atoms)
+        stack.extend((atom, len(plan)) for atom in atoms)
+    stack.reverse()  # pop the first step's atoms first
     while stack:
-        atom = stack.pop()
+        atom, step = stack.pop()
         result = optimistic.certified_by.get(atom)
         if result is None:
             continue
         if result.key in needed:
+            first_step[result.key] = min(first_step[result.key], step)
             continue
         needed[result.key] = result
-        stack.extend(result.domain)
+        first_step[result.key] = step
+        stack.extend((d, step) for d in result.domain)
     # producers first: a result comes after every result that made one of its inputs
     producer = {o: r for r in optimistic.results for o in r.outputs}
     ordered: list[StreamResult] = []
@@ -290,10 +296,14 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
         ordered.append(result)
 
     def rank(r: StreamResult):
-        # fluent streams last: they read the poses other results bind (through the state's
-        # facts, not through their inputs, so the input order cannot see that dependency)
+        # fluent streams last, and among them by the step that relies on them first: they
+        # read the poses other results bind (through the state's facts, not through their
+        # inputs, so the input order cannot see that dependency), and the state of a step
+        # holds only what earlier steps made (Packing: a floor pose is sampled with the
+        # poses of the items placed before it bound)
         base = (r.level, r.stream.name, r.inputs)
-        first = (bool(r.stream.fluents),)
+        first = (bool(r.stream.fluents),
+                 first_step[r.key] if r.stream.fluents else 0)
         return first + base if priority is None else first + (priority(r), *base)
 
     for result in sorted(needed.values(), key=rank):
