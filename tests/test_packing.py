@@ -173,3 +173,16 @@ def test_a_small_packing_problem_end_to_end():
     assert solution.plan[1].args[0] == "slab"  # the slab covers the floor
     run = domain.execute(1, solution.plan, None)
     assert run.ok, run.reason
+
+
+def test_picture_and_text_show_every_object():
+    from coast_z3.domains.registry import get_domain
+
+    domain = get_domain("packing")
+    png = domain.render_png(23)
+    assert png.startswith(b"\x89PNG")
+    text = domain.describe(23)
+    for name in ("slab", "big1", "small4", "lid", "box"):
+        assert name in text
+    assert "closed box is 0.12 m tall inside" in text
+    assert domain.problem_sizes(23) == 6 and "from above" in domain.grasp_specification
