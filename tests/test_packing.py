@@ -186,3 +186,31 @@ def test_picture_and_text_show_every_object():
         assert name in text
     assert "closed box is 0.12 m tall inside" in text
     assert domain.problem_sizes(23) == 6 and "from above" in domain.grasp_specification
+
+
+def test_fluent_results_come_in_the_order_the_plan_uses_them():
+    """A floor pose is sampled with the poses of the items placed before it bound, so the
+    stream plan puts the fluent results in the order of the steps relying on them, whatever
+    the items' names (before: by name, and a floor placement could read an unbound pose)."""
+    from coast_z3.domains import packing
+    from coast_z3.pddl import ground
+    from coast_z3.planners import PlanStatus, create_planner
+    from coast_z3.streams.optimistic import stream_plan
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(packing.benchmark_problem(0))  # big1, big2, small1: all fit on the floor
+    problem, facts = optimistic_problem(loaded)
+    # Fast Downward's plan is the shortest one: every item on the floor (the SAT planner's
+    # stacks would make the reversed order below no plan at all)
+    result = create_planner("fd").solve(ground(loaded.domain, problem))
+    assert result.status is PlanStatus.SOLVED
+    steps = [(a.name, a.args) for a in result.plan]
+    pairs = [steps[i:i + 2] for i in range(0, len(steps), 2)]
+    items, lid = [p for p in pairs if p[1][0] == "place-floor"], [p for p in pairs
+                                                                   if p[1][0] != "place-floor"]
+    assert len(items) == 3 and len(lid) == 1
+    for order in (items, items[::-1]):
+        plan = [step for pair in (*order, *lid) for step in pair]
+        ordered = stream_plan(loaded.domain, plan, facts)
+        floors = [r.inputs[0] for r in ordered if r.stream.name == "sample-floor"]
+        assert floors == [pair[1][1][0] for pair in order]
