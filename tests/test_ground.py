@@ -281,15 +281,13 @@ def test_costs_from_functions():
             assert action.cost == 1.0
 
 
-def test_grounding_thirty_blocks_is_fast():
+def test_grounding_thirty_blocks_makes_every_reachable_action():
     domain = parse_domain(classical.domain_text("blocksworld"))
     problem = parse_problem(classical.blocksworld(30, 0), domain)
-    start = time.perf_counter()
     task = ground(domain, problem)
-    elapsed = time.perf_counter() - start
     # pick/put per block, stack/unstack per ordered pair (x = y is relaxed-reachable: no =)
     assert len(task.actions) == 2 * 30 + 2 * 30 * 30
-    assert elapsed < 1.0
+    # its speed is measured in benchmarks/frontend.py (a wall-clock bound here failed at load 9)
 
 
 def _unsafe_pose_task(blocks: int):

@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ..constraints.to_pddl import move_to_constants
+from ..errors import OptionError
 from ..pddl.model import (
     Action,
     Add,
@@ -112,12 +113,12 @@ def coast_rewrite(domain: Domain, problem: Problem, blocks: list[Block],
         if timesteps is None:
             timesteps = max(MIN_TIMESTEPS, 2 * needed)
         if timesteps < needed:
-            raise ValueError(f"{timesteps} timestep(s) cannot hold a block at step "
+            raise OptionError(f"{timesteps} timestep(s) cannot hold a block at step "
                              f"{needed - 1}")
         return _rewrite_timesteps(domain, problem, blocks, wildcard, timesteps)
     if encoding in ("flags", "relevant"):
         return _rewrite_flags(domain, problem, blocks, wildcard)
-    raise ValueError(f"unknown COAST encoding {encoding!r}; choose from {', '.join(ENCODINGS)}")
+    raise OptionError(f"unknown COAST encoding {encoding!r}; choose from {', '.join(ENCODINGS)}")
 
 
 def steps_needed(blocks: list[Block] | tuple[Block, ...]) -> int:
@@ -128,7 +129,7 @@ def steps_needed(blocks: list[Block] | tuple[Block, ...]) -> int:
 def _schema(domain: Domain, name: str) -> Action:
     action = domain.action(name)
     if action is None:
-        raise ValueError(f"a COAST block names an unknown action {name!r}")
+        raise OptionError(f"a COAST block names an unknown action {name!r}")
     return action
 
 

@@ -27,6 +27,8 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from ..errors import OptionError
+
 PHASES = ("load", "constraints", "instantiation", "grounding", "planning", "sampling",
           "refinement", "learning", "feedback")
 
@@ -49,7 +51,7 @@ class PhaseClock:
 
     def add(self, name: str, seconds: float) -> None:
         if name not in self.seconds:
-            raise ValueError(f"unknown phase {name!r}; phases: {', '.join(PHASES)}")
+            raise OptionError(f"unknown phase {name!r}; phases: {', '.join(PHASES)}")
         self.seconds[name] += seconds
 
     def move(self, source: str, target: str, seconds: float) -> None:

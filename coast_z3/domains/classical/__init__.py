@@ -11,6 +11,8 @@ from __future__ import annotations
 import random
 from importlib import resources
 
+from ...errors import OptionError
+
 DOMAINS = ("blocksworld", "gripper", "logistics", "briefcase", "warehouse", "shelf")
 
 #: The Shelf corridor constraint of the paper's Shelf domain, for the symbolic shelf domain.
@@ -176,7 +178,7 @@ def shelf(blocks: int, seed: int | random.Random = 0, rows: int = 3, columns: in
     the corridor constraint does not change the shortest plan (to measure its overhead)."""
     capacity = rows * columns - 1 - (0 if boxed else rows)
     if not 1 <= blocks <= capacity:
-        raise ValueError(f"between 1 and {capacity} blocks fit on this shelf")
+        raise OptionError(f"between 1 and {capacity} blocks fit on this shelf")
     rng = _rng(seed)
     tiles = [f"t{r}{c}" for r in range(1, rows + 1) for c in range(1, columns + 1)]
     goal_tile = f"t2{(columns + 1) // 2}"
@@ -220,9 +222,9 @@ def shelf_long(blocks: int, seed: int | random.Random = 0, rows: int = 3,
     capacity = rows * columns - 1
     minimum = 2 * (rows - 1) + 1
     if rows < 2 or columns < 2:
-        raise ValueError("the long shelf needs at least 2 rows and 2 columns")
+        raise OptionError("the long shelf needs at least 2 rows and 2 columns")
     if not minimum <= blocks <= capacity:
-        raise ValueError(f"between {minimum} and {capacity} blocks fit this shelf's layout")
+        raise OptionError(f"between {minimum} and {capacity} blocks fit this shelf's layout")
     rng = _rng(seed)
     tiles = [f"t{r}{c}" for r in range(1, rows + 1) for c in range(1, columns + 1)]
     red_column, goal_column = rng.sample(range(1, columns + 1), 2)

@@ -25,6 +25,7 @@ from importlib import resources
 
 import numpy as np
 
+from ...errors import OptionError
 from ...sim import fixtures
 from ...sim.geometry import Pose
 from ...sim.world import World
@@ -85,7 +86,7 @@ def composition(items: int, seed: int) -> tuple[str, ...]:
     """The kinds of a problem's items: a slab in about half the problems, blocks big or
     small, drawn from ``seed`` until they fit (:func:`fits`)."""
     if not MIN_ITEMS <= items <= MAX_ITEMS:
-        raise ValueError(f"Packing problems have {MIN_ITEMS} to {MAX_ITEMS} items, not {items}")
+        raise OptionError(f"Packing problems have {MIN_ITEMS} to {MAX_ITEMS} items, not {items}")
     rng = np.random.default_rng([seed, items])
     while True:
         slab = bool(rng.random() < 0.5)
@@ -127,7 +128,7 @@ class PackingProblem:
 def build_world(kinds: tuple[str, ...], seed: int) -> tuple[World, PackingScene]:
     """The scene: table, box, lid, the items on seeded table slots, the arm at home."""
     if not MIN_ITEMS <= len(kinds) <= MAX_ITEMS or not fits(kinds):
-        raise ValueError(f"not a Packing problem: {kinds}")
+        raise OptionError(f"not a Packing problem: {kinds}")
     world = World()
     world.add_robot("panda", Pose((0.0, 0.0, 0.0)))
     fixtures.add_table(world)
@@ -193,5 +194,5 @@ def benchmark_problem(index: int) -> PDDLProblem:
 
 def entry(index: int) -> tuple[tuple[str, ...], int]:
     if not 0 <= index < len(BENCHMARK):
-        raise ValueError(f"the Packing benchmark set has problems 0 to {len(BENCHMARK) - 1}")
+        raise OptionError(f"the Packing benchmark set has problems 0 to {len(BENCHMARK) - 1}")
     return BENCHMARK[index]

@@ -21,6 +21,7 @@ from importlib import resources
 
 import numpy as np
 
+from ...errors import OptionError
 from ...sim.scenes import COLUMNS, ROWS, ShelfScene, shelf_scene, tile_centres
 from ...sim.world import World
 from ...streams.language import PDDLProblem
@@ -65,7 +66,7 @@ def layout(blocks: int, seed: int) -> tuple[str, ...]:
     """The tiles of ``red, b1, b2, ...``: red on a seeded back-row tile, the rest on seeded
     other tiles (the goal tile may be among them)."""
     if not MIN_BLOCKS <= blocks <= MAX_BLOCKS:
-        raise ValueError(f"Shelf problems have {MIN_BLOCKS} to {MAX_BLOCKS} blocks, "
+        raise OptionError(f"Shelf problems have {MIN_BLOCKS} to {MAX_BLOCKS} blocks, "
                          f"not {blocks}")
     rng = np.random.default_rng([seed, blocks])
     red = f"t{ROWS - 1}{int(rng.integers(COLUMNS))}"
@@ -133,5 +134,5 @@ def benchmark_problem(index: int) -> PDDLProblem:
 
 def _entry(index: int) -> tuple[int, int]:
     if not 0 <= index < len(BENCHMARK):
-        raise ValueError(f"the Shelf benchmark set has problems 0 to {len(BENCHMARK) - 1}")
+        raise OptionError(f"the Shelf benchmark set has problems 0 to {len(BENCHMARK) - 1}")
     return BENCHMARK[index]

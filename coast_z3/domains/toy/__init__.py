@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from ...errors import OptionError
 from ...streams.generator import from_fn, from_gen_fn, from_test
 from ...streams.language import PDDLProblem
 
@@ -75,7 +76,7 @@ def scene(n: int = 2, seed: int = 0) -> ToyScene:
     import numpy as np
 
     if not 2 <= n <= 8:
-        raise ValueError("the toy line holds 2 to 8 blocks")
+        raise OptionError("the toy line holds 2 to 8 blocks")
     rng = np.random.default_rng(seed)
     widths = {"red": 1.0, "b1": 1.8}
     for i in range(2, n):
@@ -195,7 +196,7 @@ BENCHMARK = tuple((2 + i // 5, i % 5) for i in range(30))
 def benchmark_problem(index: int) -> PDDLProblem:
     """Problem ``index`` (0-29) of the benchmark set: ``problem(blocks, seed)``."""
     if not 0 <= index < len(BENCHMARK):
-        raise ValueError(f"the toy benchmark set has problems 0 to {len(BENCHMARK) - 1}")
+        raise OptionError(f"the toy benchmark set has problems 0 to {len(BENCHMARK) - 1}")
     blocks, seed = BENCHMARK[index]
     return problem(blocks, seed)
 
