@@ -19,6 +19,7 @@ import sys
 import time
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from . import __version__
@@ -312,20 +313,6 @@ def _value_names(constant_map: dict) -> dict:
     return names
 
 
-METHODS = ("incremental", "viz-coast", "coast", "coast+fd", "coast+z3", "no-feedback",
-           "vlm-only")
-METHOD_HELP = {
-    "coast": "COAST: prefix blocks as PDDL rewrites, adaptive sampling, a queue of constraint "
-             "sets (with --planner)",
-    "coast+fd": "the paper's COAST+FD baseline: coast with Fast Downward",
-    "coast+z3": "the paper's COAST+Z3 baseline: coast with the Z3 planner",
-    "incremental": "one state-action block per refinement failure, growing horizon (IDTMP)",
-    "viz-coast": "VLM-written constraints before search, feedback from planning "
-                 "(with --provider; without one, temporary blocks only)",
-    "no-feedback": "viz-coast, but every failure starts a fresh VLM conversation",
-    "vlm-only": "the VLM writes the task plan itself; streams ground it"}
-
-
 def _provider(args: argparse.Namespace):
     """The VLM provider the options ask for, or None without --provider."""
     if not getattr(args, "provider", None):
@@ -358,11 +345,13 @@ def _constraints_source(args: argparse.Namespace, bundled, tmp: str) -> str:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    """One TAMP problem of a bundled domain with the refinement loop."""
+    """One TAMP problem of a bundled domain with a registered method (list-methods)."""
     import tempfile
 
+    from .bench.methods import VLMUse, get_method
     from .domains.registry import get_domain
 
+    spec = get_method(args.method)
     bundled = get_domain(args.domain)
     index = bundled.check_index(_index(args))
     if args.gif:
@@ -370,52 +359,51 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.execute and bundled.execute is None:
         raise CoastZ3Error(f"the {bundled.name} domain has no physics to execute a plan in "
                            "(--execute and --gif are for the simulated domains)")
-    if args.constraints is not None and args.method.startswith("coast"):
+    if args.constraints is not None and not spec.takes_constraints:
         raise CoastZ3Error(f"--method {args.method} learns its own blocks and takes no "
                            "--constraints (use viz-coast or incremental)")
+    if args.coast_encoding is not None and "coast_encoding" not in spec.accepts:
+        raise CoastZ3Error(f"--coast-encoding is for the coast methods, not {args.method}")
+    if getattr(args, "provider", None) and spec.vlm is VLMUse.NONE:
+        raise CoastZ3Error(f"--provider is for the VLM methods (viz-coast, no-feedback, "
+                           f"vlm-only), not {args.method}")
     with tempfile.TemporaryDirectory(prefix="coast-z3-solve-") as tmp:
         source = _constraints_source(args, bundled, tmp)
-        return _solve(args, bundled, index, source)
+        return _solve(args, spec, bundled, index, source)
 
 
-def _solve(args: argparse.Namespace, bundled, index: int, source: str) -> int:
+def _solve(args: argparse.Namespace, spec, bundled, index: int, source: str) -> int:
+    from .bench.methods import RunRequest, VLMSession
+    from .vlm.base import ProviderError
+
     provider, config = _provider(args)
-    if args.method in ("no-feedback", "vlm-only") and provider is None:
+    if spec.needs_vlm and provider is None:
         raise CoastZ3Error(f"--method {args.method} needs a VLM: --provider anthropic|openai|"
                            "scripted|replay")
-    if args.coast_encoding is not None and not args.method.startswith("coast"):
-        raise CoastZ3Error(f"--coast-encoding is for the coast methods, not {args.method}")
+    if spec.planner is not None and args.planner not in (DEFAULT_PLANNER, spec.planner):
+        raise CoastZ3Error(f"method {args.method!r} fixes its planner ({spec.planner}); for "
+                           f"COAST's loop with {args.planner!r} use --method coast")
     start = time.perf_counter()
-    if provider is not None or args.method in ("no-feedback", "vlm-only"):
-        from .vlm.base import ProviderError
-        from .vlm.run import solve_with_vlm
-
-        if args.method == "incremental":
-            raise CoastZ3Error("--provider is for the VLM methods (viz-coast, no-feedback, "
-                               "vlm-only), not incremental")
-        method = args.method
-        try:
-            solution = solve_with_vlm(args.domain, index, method, provider, config,
-                                      planner=args.planner, constraints_file=args.constraints,
-                                      seed=args.seed, max_time=args.time_limit or 600.0,
-                                      feedback_size=args.feedback_size,
-                                      transcript=args.transcript)
-        except ProviderError as error:
-            total = time.perf_counter() - start
-            _emit(args, _result_payload("error", f"VLM call failed: {error}", time_s=total,
-                                        stats={"method": method, "planner": args.planner}),
-                  f"no plan: VLM call failed: {error}")
-            return EXIT_NOT_SOLVED
-        names = _value_names(bundled.problem(index).constant_map)  # the VLM built its own
-    else:
-        from .refine.solve import solve
-
-        problem = bundled.problem(index)  # once: a Shelf problem builds a PyBullet world
-        names = _value_names(problem.constant_map)
-        solution = solve(problem, method=args.method, planner=args.planner,
-                         constraints=args.constraints, max_time=args.time_limit or 600.0,
-                         seed=args.seed, feedback_size=args.feedback_size,
-                         coast_encoding=args.coast_encoding or "timesteps")
+    problem = bundled.problem(index)  # once: a Shelf problem builds a PyBullet world
+    names = _value_names(problem.constant_map)
+    session = (VLMSession(provider, config, transcript=args.transcript, command="solve")
+               if provider is not None else None)
+    request = RunRequest(bundled, index, planner=spec.planner or args.planner,
+                         constraints=args.constraints, seed=args.seed,
+                         max_time=args.time_limit or 600.0, feedback_size=args.feedback_size,
+                         coast_encoding=args.coast_encoding or "timesteps", vlm=session,
+                         built=problem)
+    try:
+        solution = spec.run(request)
+    except ProviderError as error:
+        total = time.perf_counter() - start
+        _emit(args, _result_payload("error", f"VLM call failed: {error}", time_s=total,
+                                    stats={"method": args.method, "planner": args.planner}),
+              f"no plan: VLM call failed: {error}")
+        return EXIT_NOT_SOLVED
+    finally:
+        if session is not None:
+            session.close()
     total = time.perf_counter() - start
     s = solution.stats
     stats = {"refinement_failures": s.get("refinement_failures", 0),
@@ -523,8 +511,16 @@ def cmd_transcript_show(args: argparse.Namespace) -> int:
 
 
 def cmd_list_methods(args: argparse.Namespace) -> int:
-    rows = [{"name": name, "description": METHOD_HELP[name],
-             "needs_vlm": name in ("no-feedback", "vlm-only")} for name in METHODS]
+    """The registered methods (coast_z3.bench.methods), built-ins and plugins alike."""
+    from .bench.methods import get_method, method_names
+
+    rows = []
+    for name in method_names():
+        spec = get_method(name)
+        rows.append({"name": name, "description": spec.description,
+                     "needs_vlm": spec.needs_vlm, "vlm": spec.vlm.value,
+                     "takes_constraints": spec.takes_constraints, "planner": spec.planner,
+                     "carries": spec.carries})
     _emit(args, {"status": "ok", "methods": rows},
           "\n".join(f"{r['name']:<12} {r['description']}" for r in rows))
     return EXIT_OK
@@ -544,6 +540,100 @@ def cmd_list_backends(args: argparse.Namespace) -> int:
         + (f"\n         unavailable: {r['why_not']}" if r["why_not"] else "")
         for r in rows)
     _emit(args, {"status": "ok", "backends": rows}, text)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- bench
+
+PAPER_METHODS = "viz-coast,coast+fd,coast+z3,incremental,vlm-only,no-feedback"
+#: --preset vlm-robustness: the paper's VLM comparison, 20 trials of 4 sequential Shelf
+#: problems of 4-7 blocks (one per size) with K=1
+PRESETS = {"vlm-robustness": {"domains": "shelf", "methods": "viz-coast",
+                              "problems": "5,10,15,20", "seeds": ",".join(map(str, range(20))),
+                              "feedback_size": 1}}
+
+
+def _words(text: str, what: str) -> tuple[str, ...]:
+    words = tuple(w.strip() for w in text.split(",") if w.strip())
+    if not words:
+        raise CoastZ3Error(f"--{what} names nothing")
+    return words
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Methods x domains x problems x seeds, rows appended to RUN/results.jsonl."""
+    from .bench.display import LineDisplay, RichDisplay, summary_text
+    from .bench.executors import DaskExecutor, InProcess, LocalPool
+    from .bench.methods import get_method
+    from .bench.plan import BenchConfig, VLMOptions, default_workers, parse_seeds
+    from .bench.runner import RESULTS, run_bench
+    from .bench.summary import summarise
+    from .domains.registry import get_domain
+
+    if args.preset is not None:
+        for key, value in PRESETS[args.preset].items():
+            if getattr(args, key) is None:
+                setattr(args, key, value)
+    if args.domains is None:
+        raise CoastZ3Error("bench needs --domains (e.g. shelf,packing,cooking; see "
+                           "list-domains) or a --preset")
+    domains = _words(args.domains, "domains")
+    for name in domains:
+        get_domain(name)
+    methods = _words(args.methods or PAPER_METHODS, "methods")
+    for name in methods:
+        get_method(name)
+    if args.time_limit is not None and args.time_limit <= 0:
+        raise CoastZ3Error("--time-limit must be positive")
+    if args.max_failures < 1:
+        raise CoastZ3Error("--max-failures is at least 1")
+    if args.feedback_size is not None and args.feedback_size < 1:
+        raise CoastZ3Error("--feedback-size is at least 1")
+    vlm = None
+    if args.provider:
+        vlm = VLMOptions(args.provider, model=args.model, base_url=args.base_url,
+                         script=args.script, replay=args.replay, max_tokens=args.max_tokens,
+                         effort=args.effort, thinking_budget=args.thinking_budget,
+                         timeout_s=args.timeout)
+        vlm.make()  # a missing key or a bad option is bad input now, not in every worker
+    config = BenchConfig(domains, methods, args.out, problems=args.problems,
+                         seeds=parse_seeds(args.seeds or "0"), planner=args.planner,
+                         constraints_from=args.constraints_from,
+                         feedback_size=args.feedback_size,
+                         time_limit=args.time_limit or 600.0, max_failures=args.max_failures,
+                         vlm=vlm, plugins=tuple(args.plugin), retry_errors=args.retry_errors,
+                         preset=args.preset)
+    workers = default_workers() if args.workers is None else args.workers
+    if args.scheduler:
+        executor = DaskExecutor(args.scheduler)
+    elif workers == 0:
+        executor = InProcess()
+    else:
+        executor = LocalPool(workers)
+    display = (RichDisplay() if sys.stderr.isatty() and not args.json else LineDisplay())
+    try:
+        outcome = run_bench(config, executor, display)
+    finally:
+        display.close()
+    summaries = summarise(outcome.rows)
+    payload = {"status": "ok", "out": args.out, "results": str(Path(args.out) / RESULTS),
+               "new_rows": outcome.new_rows, "already_done": outcome.already_done,
+               "skipped": outcome.skipped,
+               "summary": [dataclasses.asdict(s) | {"success_rate": s.success_rate}
+                           for s in summaries]}
+    _emit(args, payload, summary_text(summaries) + f"\nrows: {payload['results']} "
+          f"({outcome.new_rows} new)")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """The figures, tables, report.md and report.html of a bench run."""
+    from .bench.report import write_report
+
+    written = write_report(args.run, args.out)
+    _emit(args, {"status": "ok", "out": str(written.folder), "markdown": str(written.markdown),
+                 "html": str(written.html), "figures": [str(f) for f in written.figures]},
+          f"wrote {written.html}, {written.markdown} and {len(written.figures)} figure file(s)")
     return EXIT_OK
 
 
@@ -669,6 +759,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "constraints.")
     parser.add_argument("--version", action="version", version=f"coast-z3 {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                        help="import a module (or a .py file) that registers methods or "
+                             "domains first; repeatable")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     def common(p: argparse.ArgumentParser) -> None:
@@ -718,7 +811,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("solve", help="one TAMP problem of a bundled domain (refinement loop)")
     p.add_argument("--domain", default="toy", help="bundled domain (default toy)")
     p.add_argument("--problem", default="0", help="index 0-29 in the benchmark set")
-    p.add_argument("--method", default="incremental", choices=METHODS)
+    p.add_argument("--method", default="incremental",
+                   help="a registered method (default incremental; see list-methods)")
     p.add_argument("--feedback-size", type=int, default=5, metavar="K",
                    help="viz-coast: refinement failures cached before the VLM revises")
     p.add_argument("--coast-encoding", default=None, choices=("timesteps", "flags"),
@@ -747,6 +841,59 @@ def build_parser() -> argparse.ArgumentParser:
     q = tsub.add_parser("show", help="print a transcript readably")
     q.add_argument("file")
     q.set_defaults(func=cmd_transcript_show)
+
+    p = sub.add_parser("bench", help="methods x domains x problems, rows appended to "
+                                     "RUN/results.jsonl (resumable; local or Dask workers)")
+    p.add_argument("--domains", default=None, help="comma-separated registered domains")
+    p.add_argument("--methods", default=None,
+                   help=f"comma-separated registered methods (default {PAPER_METHODS})")
+    p.add_argument("--out", required=True, metavar="RUN", help="the run's folder")
+    p.add_argument("--problems", default=None, metavar="0:10,25",
+                   help="indices and slices of each domain's benchmark set (default all); "
+                        "run in order of size")
+    p.add_argument("--seeds", default=None, metavar="0,1", help="solver seeds (default 0)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (default: the cores; 0: in this process)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on this Dask scheduler instead (pip install 'coast-z3[dask]')")
+    p.add_argument("--constraints-from", default=None, metavar="reference|DIR",
+                   help="VLM methods start from the domain's hand-written file, or from "
+                        "DIR/<domain>.py (labelled, e.g. viz-coast[reference])")
+    p.add_argument("--feedback-size", type=int, default=None, metavar="K",
+                   help="viz-coast's K (default the paper's: shelf 1, packing 5, cooking 1)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="seconds per problem (default 600)")
+    p.add_argument("--max-failures", type=int, default=100, metavar="N",
+                   help="refinement failures per problem before it counts as failed "
+                        "(default 100)")
+    p.add_argument("--planner", default=DEFAULT_PLANNER,
+                   help="task planner of the methods that do not fix one")
+    p.add_argument("--preset", default=None, choices=sorted(PRESETS),
+                   help="vlm-robustness: 20 trials x Shelf problems 5,10,15,20 (4-7 blocks), "
+                        "K=1, viz-coast")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="run the rows with status error again (they are removed first)")
+    g = p.add_argument_group("VLM")
+    g.add_argument("--provider", default=None,
+                   help="anthropic, openai (any OpenAI-compatible server), scripted, replay")
+    g.add_argument("--model", default=None)
+    g.add_argument("--base-url", default=None, metavar="U")
+    g.add_argument("--max-tokens", type=int, default=None)
+    g.add_argument("--timeout", type=float, default=None, metavar="S")
+    g.add_argument("--effort", default=None)
+    g.add_argument("--thinking-budget", type=int, default=None, metavar="N")
+    g.add_argument("--script", default=None, metavar="FILE",
+                   help="scripted provider: a JSON list of reply texts (each chain replays it)")
+    g.add_argument("--replay", default=None, metavar="FILE")
+    common(p)
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("report", help="figures, tables, report.md and report.html of a "
+                                      "bench run (into RUN/report)")
+    p.add_argument("run", metavar="RUN", help="the bench run's folder")
+    p.add_argument("--out", default=None, metavar="DIR", help="default RUN/report")
+    common(p)
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("list-methods", help="the refinement methods")
     common(p)
@@ -838,6 +985,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     line = None if args.verbose else progress.attach()
     try:
+        if args.plugin:
+            from .bench.methods import load_plugins
+
+            load_plugins(args.plugin)
         return args.func(args)
     except CoastZ3Error as error:  # bad input: the message says where and what, no traceback
         if getattr(args, "json", False):

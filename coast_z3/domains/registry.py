@@ -64,7 +64,8 @@ def _toy() -> BundledDomain:
         "toy", "blocks on a line; the goal region is occupied (numpy, no PyBullet)",
         len(toy.BENCHMARK), toy.benchmark_problem,
         lambda i: picture.render_png(geometry(i)), lambda i: picture.describe(geometry(i)),
-        picture.GRASP_SPECIFICATION, toy.REFERENCE_CONSTRAINTS)
+        picture.GRASP_SPECIFICATION, toy.REFERENCE_CONSTRAINTS,
+        problem_sizes=lambda i: toy.BENCHMARK[i][0])
 
 
 def _shelf() -> BundledDomain:

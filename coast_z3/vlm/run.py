@@ -110,7 +110,7 @@ def infer_constraints(domain: str, index: int, provider: VLMProvider, config: VL
 def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider | None,
                    config: VLMConfig | None = None, *, planner: str = "auto",
                    constraints_file: str | os.PathLike | None = None, seed: int = 0,
-                   max_time: float = 600.0, feedback_size: int = 5,
+                   max_time: float = 600.0, feedback_size: int = 5, max_failures: int = 100,
                    transcript: str | os.PathLike | None = None,
                    reasoner: VisualReasoner | None = None,
                    limits: ReasonerLimits | None = None) -> Solution:
@@ -161,7 +161,7 @@ def solve_with_vlm(domain: str, index: int, method: str, provider: VLMProvider |
         before = reasoner.talk.prompting_time_s if reasoner is not None else 0.0
         solution = solve(problem, method="viz-coast", planner=planner, constraints=constraints,
                          max_time=max_time, seed=seed, feedback_size=feedback_size,
-                         feedback=reasoner)
+                         feedback=reasoner, max_refinement_failures=max_failures)
         solution.stats["method"] = method
         if reasoner is not None:
             solution.stats["prompting_time_s"] = reasoner.talk.prompting_time_s
