@@ -124,9 +124,10 @@ def parse_problems(text: str | None, size: int) -> list[int]:
         part = part.strip()
         try:
             if ":" in part:
-                start, _, stop = part.partition(":")
-                picked = range(size)[slice(int(start) if start else None,
-                                           int(stop) if stop else None)]
+                bounds = part.split(":")
+                if len(bounds) > 3:
+                    raise ValueError(part)
+                picked = range(size)[slice(*(int(b) if b else None for b in bounds))]
                 if not picked:
                     raise CoastZ3Error(f"--problems {part!r} selects no problem of 0-{size - 1}")
                 chosen.extend(picked)

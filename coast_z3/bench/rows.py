@@ -46,7 +46,7 @@ FIELDS: dict[str, tuple[type | None, ...]] = {
     "constraint_updates": (int,), "prompting_time_per_update_s": (float, None),
     "constraint_version": (int, None), "plan_length": (int, None), "planner": (str, None),
     "time_limit_s": (float,), "max_failures": (int,), "feedback_size": (int,),
-    "phases": (dict,), "versions": (dict,), "machine": (dict,),
+    "phases": (dict,), "versions": (dict,), "machine": (dict,), "worker": (str,),
     "started_at": (str,), "finished_at": (str,),
 }
 

@@ -16,7 +16,7 @@ from .rows import row_key
 @dataclass(frozen=True, slots=True)
 class Summary:
     domain: str
-    label: str
+    label: str  # display_label: the method's label, with its model if a VLM ran
     runs: int
     solved: int
     errors: int
@@ -39,6 +39,12 @@ def latest(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return list(by_key.values())
 
 
+def display_label(row: dict[str, Any]) -> str:
+    """The name a method's line and table row carry: its label, and the model when a VLM
+    ran (two models of one method are two lines)."""
+    return row["label"] if not row.get("model") else f"{row['label']} ({row['model']})"
+
+
 def _mean(values: Sequence[float]) -> float | None:
     return statistics.fmean(values) if values else None
 
@@ -46,7 +52,7 @@ def _mean(values: Sequence[float]) -> float | None:
 def summarise(rows: Iterable[dict[str, Any]]) -> list[Summary]:
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for row in latest(rows):
-        groups.setdefault((row["domain"], row["label"]), []).append(row)
+        groups.setdefault((row["domain"], display_label(row)), []).append(row)
     out = []
     for (domain, label), group in groups.items():
         solved = [r for r in group if r["success"]]

@@ -9,7 +9,9 @@ used after each problem (``after-<index>.py``), which a resumed run starts from.
 
 from __future__ import annotations
 
+import os
 import re
+import socket
 import tempfile
 import time
 import traceback
@@ -152,7 +154,8 @@ def base_row(unit: WorkUnit, problem: Problem, started: str | None = None
             "constraint_version": None, "plan_length": None, "planner": unit.planner,
             "time_limit_s": float(unit.time_limit), "max_failures": unit.max_failures,
             "feedback_size": unit.feedback_size, "phases": {}, "versions": versions(),
-            "machine": machine(), "started_at": started or utc_now(),
+            "machine": machine(), "worker": f"{socket.gethostname()}:{os.getpid()}",
+            "started_at": started or utc_now(),
             "finished_at": utc_now()}
 
 
