@@ -251,3 +251,67 @@ def test_a_vlm_chain_prompts_once_and_carries_its_constraints(tmp_path, capsys):
     assert all(r["success"] and r["refinement_failures"] == 0 for r in rows)
     chain = run / "vlm" / "viz-coast" / "toy-seed0"
     assert (chain / "transcript.jsonl").is_file() and (chain / "after-10.py").is_file()
+
+
+def test_units_label_every_constraints_source_and_chain_vlm_methods(tmp_path):
+    from coast_z3.bench.plan import BenchConfig, VLMOptions, plan_units
+
+    files = tmp_path / "files"
+    files.mkdir()
+    (files / "toy.py").write_text(toy.REFERENCE_CONSTRAINTS)
+    script = tmp_path / "script.json"
+    script.write_text("[]")
+    vlm = VLMOptions("scripted", model="m1", script=str(script))
+    for origin, has_vlm, label, source in (
+            ("reference", False, "viz-coast[reference]", "reference"),
+            (str(files), False, "viz-coast[files]", f"files:{files.resolve()}"),
+            ("reference", True, "viz-coast[reference+vlm]", "reference+vlm"),
+            (None, True, "viz-coast", "vlm")):
+        config = BenchConfig(("toy",), ("viz-coast", "incremental"), str(tmp_path / "run"),
+                             problems="10,0,5", seeds=(0, 1), constraints_from=origin,
+                             vlm=vlm if has_vlm else None)
+        units, skipped = plan_units(config)
+        assert skipped == []
+        viz = [u for u in units if u.method == "viz-coast"]
+        assert {u.label for u in viz} == {label} and {u.constraints_source for u in viz} == {
+            source}
+        if has_vlm:  # one chain per seed, over the problems in order of size
+            assert [[p.index for p in u.problems] for u in viz] == [[0, 5, 10], [0, 5, 10]]
+            assert {u.model for u in viz} == {"m1"}
+        else:  # one unit per problem: they spread over the workers
+            assert sorted(len(u.problems) for u in viz) == [1] * 6
+        assert all(u.label == "incremental" and u.model is None and u.constraints_text is None
+                   for u in units if u.method == "incremental")
+    # a key already in the results is not planned again
+    done = {("incremental", "toy", 5, 1, None)}
+    units, _ = plan_units(BenchConfig(("toy",), ("incremental",), str(tmp_path / "r"),
+                                      problems="0,5", seeds=(0, 1)), done)
+    assert sorted((u.problems[0].index, u.seed) for u in units) == [(0, 0), (0, 1), (5, 0)]
+
+
+def test_the_displays_show_progress_and_the_summary():
+    import io
+
+    from coast_z3.bench.display import LineDisplay, RichDisplay, summary_text
+    from coast_z3.bench.plan import Problem, WorkUnit
+    from coast_z3.bench.summary import summarise
+
+    rows = [json.loads(line) for line in
+            (ROOT / "tests/fixtures/bench/results.jsonl").read_text().splitlines()[:3]]
+    unit = WorkUnit(rows[0]["label"], rows[0]["method"], "reference", "toy", 0,
+                    (Problem(0, 2),), "auto", 30.0, 100, 5)
+    displays: list = [LineDisplay(io.StringIO()), RichDisplay(io.StringIO())]
+    for display in displays:
+        display("plan", (len(rows), 0, ["skipped vlm-only: it needs a VLM"]))
+        display("start", (unit, unit.problems[0]))
+        for row in rows:
+            display("row", row)
+        display.close()
+        shown = (display.stream if isinstance(display, LineDisplay)
+                 else display.console.file).getvalue()
+        assert "skipped vlm-only" in shown and "3 problem run(s) to do" in shown
+        if isinstance(display, LineDisplay):
+            assert f"[3/3] {rows[2]['label']} toy/{rows[2]['problem']} seed" in shown
+    text = summary_text(summarise(rows))
+    assert text.splitlines()[0].split()[:3] == ["domain", "method", "solved"]
+    assert rows[0]["label"] in text and "averaged over solved problems" in text

@@ -53,7 +53,10 @@ class InProcess:
 
     def run(self, units: Sequence[WorkUnit], sink: Sink) -> None:
         for unit in units:
-            run_unit(unit, sink.row, lambda p, unit=unit: sink.started(unit, p))
+            def started(problem: Problem, unit: WorkUnit = unit) -> None:
+                sink.started(unit, problem)
+
+            run_unit(unit, sink.row, started)
 
 
 def grace_s(time_limit: float) -> float:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import CoastZ3Error
+from ..errors import CoastZ3Error, SourceError
 from .methods import VLMUse, get_method
 
 #: the paper's K (re-prompt threshold) per domain: Shelf 1, Packing 5, Cooking 1
@@ -169,7 +169,7 @@ def _constraints_for(config: BenchConfig, bundled: Any) -> tuple[str, str] | Non
     from ..textfile import read_text_file
 
     return (f"files:{Path(origin).resolve()}",
-            read_text_file(path, max_bytes=MAX_CONSTRAINTS_BYTES, error=CoastZ3Error,
+            read_text_file(path, max_bytes=MAX_CONSTRAINTS_BYTES, error=SourceError,
                            what="constraints file"))
 
 

@@ -26,7 +26,7 @@ from .runner import RESULTS
 from .summary import HEADER, latest, summarise, table_rows
 
 VLM_HEADER = ["domain", "method", "model", "trials", "success", "prompting s / update*",
-              "ref. failures / trial*"]
+              "ref. failures / trial*"]  # * mean ± sd over the successful trials
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,10 +87,17 @@ def vlm_table(rows: Sequence[dict[str, Any]]) -> list[list[str]]:
                       if r.get("prompting_time_per_update_s") is not None]
         failures = [sum(r["refinement_failures"] for r in t) for t in good]
         out.append([domain, label, model, str(len(trials)),
-                    f"{100 * len(good) / len(trials):.0f}%",
-                    f"{statistics.fmean(per_update):.1f}" if per_update else "-",
-                    f"{statistics.fmean(failures):.1f}" if failures else "-"])
+                    f"{100 * len(good) / len(trials):.0f}%", _mean_sd(per_update),
+                    _mean_sd(failures)])
     return out
+
+
+def _mean_sd(values: Sequence[float]) -> str:
+    """``mean ± sd`` as the paper's table gives it (``-`` for no value)."""
+    if not values:
+        return "-"
+    spread = statistics.stdev(values) if len(values) > 1 else 0.0
+    return f"{statistics.fmean(values):.2f} ± {spread:.2f}"
 
 
 def _markdown(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
