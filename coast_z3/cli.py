@@ -560,14 +560,11 @@ def _words(text: str, what: str) -> tuple[str, ...]:
     return words
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    """Methods x domains x problems x seeds, rows appended to RUN/results.jsonl."""
-    from .bench.display import LineDisplay, RichDisplay, summary_text
-    from .bench.executors import DaskExecutor, InProcess, LocalPool
+def bench_config(args: argparse.Namespace):
+    """The :class:`~coast_z3.bench.plan.BenchConfig` of ``bench``'s options (a preset fills
+    what the command line leaves unset); bad options are bad input here, before any work."""
     from .bench.methods import get_method
-    from .bench.plan import BenchConfig, VLMOptions, default_workers, parse_seeds
-    from .bench.runner import RESULTS, run_bench
-    from .bench.summary import summarise
+    from .bench.plan import BenchConfig, VLMOptions, parse_seeds
     from .domains.registry import get_domain
 
     if args.preset is not None:
@@ -596,13 +593,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
                          effort=args.effort, thinking_budget=args.thinking_budget,
                          timeout_s=args.timeout)
         vlm.make()  # a missing key or a bad option is bad input now, not in every worker
-    config = BenchConfig(domains, methods, args.out, problems=args.problems,
-                         seeds=parse_seeds(args.seeds or "0"), planner=args.planner,
-                         constraints_from=args.constraints_from,
-                         feedback_size=args.feedback_size,
-                         time_limit=args.time_limit or 600.0, max_failures=args.max_failures,
-                         vlm=vlm, plugins=tuple(args.plugin), retry_errors=args.retry_errors,
-                         preset=args.preset)
+    return BenchConfig(domains, methods, args.out, problems=args.problems,
+                       seeds=parse_seeds(args.seeds or "0"), planner=args.planner,
+                       constraints_from=args.constraints_from,
+                       feedback_size=args.feedback_size,
+                       time_limit=args.time_limit or 600.0, max_failures=args.max_failures,
+                       vlm=vlm, plugins=tuple(args.plugin), retry_errors=args.retry_errors,
+                       preset=args.preset)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Methods x domains x problems x seeds, rows appended to RUN/results.jsonl."""
+    from .bench.display import LineDisplay, RichDisplay, summary_text
+    from .bench.executors import DaskExecutor, InProcess, LocalPool
+    from .bench.plan import default_workers
+    from .bench.runner import RESULTS, run_bench
+    from .bench.summary import summarise
+
+    config = bench_config(args)
     workers = default_workers() if args.workers is None else args.workers
     if args.scheduler:
         executor = DaskExecutor(args.scheduler)

@@ -315,3 +315,22 @@ def test_the_displays_show_progress_and_the_summary():
     text = summary_text(summarise(rows))
     assert text.splitlines()[0].split()[:3] == ["domain", "method", "solved"]
     assert rows[0]["label"] in text and "averaged over solved problems" in text
+
+
+def test_the_vlm_robustness_preset_is_the_papers_study(tmp_path):
+    from coast_z3.bench.plan import plan_units
+    from coast_z3.cli import bench_config, build_parser
+
+    script = tmp_path / "script.json"
+    script.write_text("[]")
+    args = build_parser().parse_args(["bench", "--preset", "vlm-robustness", "--provider",
+                                      "scripted", "--script", str(script), "--model", "m",
+                                      "--out", str(tmp_path / "run")])
+    config = bench_config(args)
+    assert config.domains == ("shelf",) and config.methods == ("viz-coast",)
+    assert config.feedback_size == 1 and config.seeds == tuple(range(20))
+    units, skipped = plan_units(config)
+    assert skipped == [] and len(units) == 20  # 20 trials, each one chain
+    assert {tuple(p.size for p in u.problems) for u in units} == {(4, 5, 6, 7)}
+    assert {u.feedback_size for u in units} == {1} and {u.label for u in units} == {
+        "viz-coast"}
