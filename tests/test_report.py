@@ -39,6 +39,11 @@ def test_the_report_writes_figures_and_tables(report):
     # model-b's second trial has an unsolved problem: half its trials succeed
     assert re.search(r"\| toy \| viz-coast \| model-a \| 2 \| 100% \|", md)
     assert re.search(r"\| toy \| viz-coast \| model-b \| 2 \| 50% \|", md)
+    # the baselines' planning time over viz-coast's, per size; coast+fd is the slower here
+    ratios = md[md.index("Planning time over viz-coast's"):md.index("## VLM comparison")]
+    fd_column = ratios.splitlines()[2].split(" | ").index("coast+fd")
+    assert all(float(line.split(" | ")[fd_column].rstrip("x")) > 1
+               for line in ratios.splitlines()[4:] if line.startswith("| "))
     page = (report / "report.html").read_text()
     assert '<img src="toy.png"' in page and 'href="toy.svg"' in page
 

@@ -73,6 +73,33 @@ def size_table(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str
     return ["size", *labels], body
 
 
+def ratio_table(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]] | None:
+    """Per size, each method's mean planning time over a viz-coast label's (the first in
+    order), both over their solved problems: how much slower the baselines plan. A method
+    that did not solve every problem of the size says how many it solved: its mean is over
+    those (often the easier ones), so read that ratio with care. None: no viz-coast."""
+    lines = series(rows)
+    ours = sorted(label for label in lines if label.startswith("viz-coast"))
+    if not ours:
+        return None
+    base = {p.size: p for p in lines[ours[0]]}
+    others = sorted(label for label in lines if label != ours[0])
+    body = []
+    for size in sorted(base):
+        if base[size].planning is None:
+            continue
+        cells = [str(size)]
+        for label in others:
+            point = next((p for p in lines[label] if p.size == size), None)
+            if point is None or point.planning is None:
+                cells.append("-" if point is None else "none solved")
+                continue
+            solved = f" ({point.solved}/{point.runs})" if point.solved < point.runs else ""
+            cells.append(f"{point.planning[0] / base[size].planning[0]:.1f}x{solved}")
+        body.append(cells)
+    return [f"size (vs {ours[0]})", *others], body
+
+
 def vlm_table(rows: Sequence[dict[str, Any]]) -> list[list[str]]:
     """The paper's VLM comparison, one line per (domain, method, model)."""
     chains: dict[tuple[str, str, str], dict[int, list[dict[str, Any]]]] = {}
@@ -147,12 +174,19 @@ def write_report(run: str | Path, out: str | Path | None = None) -> WrittenRepor
                f"IQR bars: {best}.", "", _markdown(HEADER, table_rows(ours)), "",
                "Per size (solved/runs, mean refinement failures*, mean planning s*):", "",
                _markdown(header, body), ""]
+        ratios = ratio_table(mine)
+        if ratios is not None:
+            md += ["Planning time over viz-coast's, per size (means over solved problems; "
+                   "(k/n): the method solved only k of the size's n runs):", "",
+                   _markdown(*ratios), ""]
         page += [f"<h2>{html.escape(domain)}</h2>",
                  f'<p><img src="{html.escape(png)}" alt="{html.escape(domain)} figure"> '
                  f'<a href="{html.escape(svg)}">SVG</a></p>',
                  f"<p>IQR bars: {html.escape(best)}.</p>", _html_table(HEADER, table_rows(ours)),
                  "<p>Per size (solved/runs, mean refinement failures*, mean planning s*):</p>",
                  _html_table(header, body)]
+        if ratios is not None:
+            page += ["<p>Planning time over viz-coast's, per size:</p>", _html_table(*ratios)]
     comparison = vlm_table(rows)
     if comparison:
         note = ("Success: trials (one seed's problems in order) with every problem solved; "
