@@ -374,6 +374,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def _solve(args: argparse.Namespace, spec, bundled, index: int, source: str) -> int:
     from .bench.methods import RunRequest, VLMSession
+    from .bench.rows import measured
     from .vlm.base import ProviderError
 
     provider, config = _provider(args)
@@ -414,7 +415,9 @@ def _solve(args: argparse.Namespace, spec, bundled, index: int, source: str) -> 
              "planner_calls": s.get("planner_calls", 0),
              "constraints_learned": s.get("constraints_learned", 0),
              "method": args.method, "planner": s.get("planner", args.planner),
-             "domain": args.domain, "problem": index, "constraints_source": source}
+             "domain": args.domain, "problem": index, "constraints_source": source,
+             # all task planning, as bench measures it (coast_z3/bench/rows.py)
+             "task_planning_time_s": measured(s, args.method)["task_planning_time_s"]}
     for key in ("revisions", "relaxations", "repairs", "vlm", "coast_encoding"):
         if key in s:
             stats[key] = s[key]

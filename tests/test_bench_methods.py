@@ -97,3 +97,14 @@ def test_plugin_env_and_missing_plugin(tmp_path, monkeypatch, registry):
         registry.load_plugin("no_such_module_here")
     with pytest.raises(CoastZ3Error, match="no such Python file"):
         registry.load_plugin(str(tmp_path / "missing.py"))
+
+
+def test_solve_reports_task_planning_as_bench_counts_it(capsys):
+    # coast re-grounds every rewritten set: that grounding is planning work too
+    assert main(["solve", "--domain", "toy", "--problem", "0", "--method", "coast+z3",
+                 "--json"]) == 0
+    stats = _json(capsys)["stats"]
+    assert stats["grounding_time_s"] > 0
+    assert stats["task_planning_time_s"] == pytest.approx(
+        stats["instantiation_time_s"] + stats["grounding_time_s"] + stats["planning_time_s"],
+        abs=1e-5)

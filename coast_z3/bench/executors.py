@@ -183,6 +183,7 @@ class LocalPool:
                                    " of the same chain"))
         worker.unit = worker.problem = None
         worker.conn.close()
+        worker.process.join(timeout=5.0)  # reap it: a dead child is not left a zombie
 
 
 def _dask_task(unit: WorkUnit) -> list[dict[str, Any]]:
