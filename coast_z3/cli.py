@@ -15,6 +15,7 @@ import contextlib
 import dataclasses
 import json
 import logging
+import signal
 import sys
 import time
 import traceback
@@ -605,6 +606,10 @@ def bench_config(args: argparse.Namespace):
                        preset=args.preset)
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Methods x domains x problems x seeds, rows appended to RUN/results.jsonl."""
     from .bench.display import LineDisplay, RichDisplay, summary_text
@@ -622,9 +627,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     else:
         executor = LocalPool(workers)
     display = (RichDisplay() if sys.stderr.isatty() and not args.json else LineDisplay())
+    # SIGTERM (kill, a batch system's stop) ends the run as Ctrl-C does: the workers are
+    # stopped with it and the rows written stay; before, it left an orphan worker running
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         outcome = run_bench(config, executor, display)
     finally:
+        signal.signal(signal.SIGTERM, previous)
         display.close()
     summaries = summarise(outcome.rows)
     payload = {"status": "ok", "out": args.out, "results": str(Path(args.out) / RESULTS),

@@ -334,3 +334,27 @@ def test_the_vlm_robustness_preset_is_the_papers_study(tmp_path):
     assert {tuple(p.size for p in u.problems) for u in units} == {(4, 5, 6, 7)}
     assert {u.feedback_size for u in units} == {1} and {u.label for u in units} == {
         "viz-coast"}
+
+
+def test_sigterm_stops_the_run_and_its_workers(tmp_path, plugin):
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "coast_z3", "--plugin", plugin, "bench", "--domains",
+               "toy", "--methods", "t-slow", "--problems", "0:30:5", "--out", str(run),
+               "--workers", "1"]
+    child = subprocess.Popen(command, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    results = run / "results.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (results.exists() and results.read_text()):
+        time.sleep(0.05)
+    child.send_signal(signal.SIGTERM)  # the bench only, not its process group
+    assert child.wait(timeout=30) == 1 and "interrupted" in child.stderr.read()
+    worker = int(_rows(run)[0]["worker"].split(":")[1])
+    for _ in range(100):  # the worker is stopped with the run, not left running alone
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"worker {worker} still runs after the bench was stopped")
