@@ -21,7 +21,7 @@ from typing import Any
 from ..constraints.loader import load_constraints
 from ..domains.context import ProblemContext
 from ..errors import CoastZ3Error, SourceError
-from ..refine.defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_TIME_S
+from ..refine.defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_FAILURES, DEFAULT_MAX_TIME_S
 from ..refine.result import RefinementStatus
 from ..refine.solve import solve
 from ..streams.language import INF, Certificate, Solution
@@ -117,6 +117,7 @@ def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider |
                    constraints_file: str | os.PathLike | None = None, seed: int = 0,
                    max_time: float = DEFAULT_MAX_TIME_S,
                    feedback_size: int = DEFAULT_FEEDBACK_SIZE,
+                   max_failures: int = DEFAULT_MAX_FAILURES,
                    transcript: str | os.PathLike | None = None,
                    reasoner: VisualReasoner | None = None,
                    limits: ReasonerLimits | None = None) -> Solution:
@@ -168,7 +169,7 @@ def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider |
         before = reasoner.talk.prompting_time_s if reasoner is not None else 0.0
         solution = solve(problem, method="viz-coast", planner=planner, constraints=constraints,
                          max_time=max_time, seed=seed, feedback_size=feedback_size,
-                         feedback=reasoner)
+                         feedback=reasoner, max_refinement_failures=max_failures)
         solution.stats["method"] = method
         if reasoner is not None:
             solution.stats["prompting_time_s"] = reasoner.talk.prompting_time_s
