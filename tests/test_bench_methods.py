@@ -13,7 +13,7 @@ from coast_z3.cli import main
 from coast_z3.errors import CoastZ3Error
 
 BUILTIN = ("viz-coast", "coast+fd", "coast+z3", "incremental", "vlm-only", "no-feedback",
-           "coast")
+           "coast", "exhaustive")
 
 #: a user's plugin: the incremental loop on the Z3 backend, under a name of its own
 PLUGIN = textwrap.dedent('''
