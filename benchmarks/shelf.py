@@ -1,7 +1,9 @@
 """Shelf benchmark: the 30 problems of the paper's Shelf domain, by number of blocks.
 
-    python benchmarks/shelf.py [--methods M,M] [--seeds 0,1,...] [--max-time S]
-                               [--execute] [--out FILE.jsonl]
+    python benchmarks/shelf.py [--domain shelf|cooking] [--methods M,M] [--seeds 0,1,...]
+                               [--sizes N,N] [--max-time S] [--execute] [--out FILE.jsonl]
+
+``--domain cooking`` runs the Cooking set the same way, by number of ingredients.
 
 For each problem and method (``viz-coast`` with the domain's hand-written reference
 constraints; ``coast+fd``, ``coast+z3``, ``incremental`` without constraints) it records
@@ -27,19 +29,28 @@ import tempfile
 from pathlib import Path
 
 METHODS = ("viz-coast", "coast+fd", "coast+z3", "incremental")
+#: the domains this script runs: the package of each and what its problems' size counts
+DOMAINS = {"shelf": "blocks", "cooking": "ingredients"}
 
 
-def run_one(index: int, method: str, max_time: float, rules_path: str, execute: bool) -> dict:
+def _package(domain: str):
+    import importlib
+
+    return importlib.import_module(f"coast_z3.domains.{domain}")
+
+
+def run_one(index: int, method: str, max_time: float, rules_path: str, execute: bool,
+            domain: str = "shelf") -> dict:
     import coast_z3
-    from coast_z3.domains import shelf
     from coast_z3.domains.registry import get_domain
 
-    blocks, seed = shelf.BENCHMARK[index]
-    solution = coast_z3.solve(shelf.benchmark_problem(index), method=method,
+    package = _package(domain)
+    blocks, seed = package.BENCHMARK[index]
+    solution = coast_z3.solve(package.benchmark_problem(index), method=method,
                               max_time=max_time,
                               constraints=rules_path if method == "viz-coast" else None)
     s = solution.stats
-    row = {"problem": index, "blocks": blocks, "seed": seed, "method": method,
+    row = {"problem": index, DOMAINS[domain]: blocks, "seed": seed, "method": method,
            "planner": s.get("planner"), "solved": solution.plan is not None,
            "status": s["status"], "refinement_failures": s["refinement_failures"],
            "planning_time_s": round(s["planning_time_s"], 4),
@@ -47,8 +58,10 @@ def run_one(index: int, method: str, max_time: float, rules_path: str, execute: 
            "total_time_s": round(s["total_time_s"], 4), "planner_calls": s["planner_calls"],
            "plan_length": len(solution.plan) if solution.plan else None,
            "constraints": "reference (hand-written)" if method == "viz-coast" else "none"}
+    if domain != "shelf":
+        row = {"domain": domain, **row}
     if execute and solution.plan is not None:
-        run = get_domain("shelf").execute(index, solution.plan, None)
+        run = get_domain(domain).execute(index, solution.plan, None)
         row["execution"] = {"ok": bool(run.ok), "reason": run.reason}
     return row
 
@@ -63,12 +76,16 @@ def _median(rows: list[dict], key: str) -> float | None:
     return statistics.median(r[key] for r in rows) if rows else None
 
 
-def table(rows: list[dict]) -> str:
+def _size(row: dict) -> int:
+    return next(row[key] for key in DOMAINS.values() if key in row)
+
+
+def table(rows: list[dict], unit: str = "blocks") -> str:
     """Per size and method: solved/n, median failures, median planning, sampling, total s;
     then the planning-time ratio coast+fd / viz-coast per size."""
     methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
-    sizes = sorted({r["blocks"] for r in rows})
-    head = ("| blocks | " + " | ".join(methods)
+    sizes = sorted({_size(r) for r in rows})
+    head = (f"| {unit} | " + " | ".join(methods)
             + " | plan time coast+fd / viz-coast |")
     lines = ["Cells: solved/run, median refinement failures, median planning / sampling / "
              "total s (executed plans ok, where replayed).", "", head,
@@ -76,7 +93,7 @@ def table(rows: list[dict]) -> str:
     for n in sizes:
         cells = []
         for m in methods:
-            rs = [r for r in rows if r["blocks"] == n and r["method"] == m]
+            rs = [r for r in rows if _size(r) == n and r["method"] == m]
             if not rs:
                 cells.append("")
                 continue
@@ -88,7 +105,7 @@ def table(rows: list[dict]) -> str:
             if executed:
                 cell += f", exec {sum(r['execution']['ok'] for r in executed)}/{len(executed)}"
             cells.append(cell)
-        ratio = _ratio([r for r in rows if r["blocks"] == n])
+        ratio = _ratio([r for r in rows if _size(r) == n])
         lines.append(f"| {n} | " + " | ".join(cells) + f" | {ratio} |")
     return "\n".join(lines)
 
@@ -110,47 +127,50 @@ def _ratio(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--domain", default="shelf", choices=sorted(DOMAINS))
     parser.add_argument("--methods", default=",".join(METHODS))
-    parser.add_argument("--seeds", default="0,1,2,3,4",
-                        help="which of the 5 problems of each size (benchmark seeds)")
-    parser.add_argument("--sizes", default="3,4,5,6,7,8")
+    parser.add_argument("--seeds", default=None,
+                        help="which problems of each size (benchmark seeds; default all)")
+    parser.add_argument("--sizes", default=None, help="default: every size of the set")
     parser.add_argument("--max-time", type=float, default=60.0)
     parser.add_argument("--execute", action="store_true",
                         help="replay every solved plan with physics")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
-    from coast_z3.domains import shelf
+    package = _package(args.domain)
 
     methods = [m for m in args.methods.split(",") if m]
     unknown = sorted(set(methods) - set(METHODS))
     if unknown:
         parser.error(f"unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
-    seeds = {int(s) for s in args.seeds.split(",")}
-    sizes = {int(s) for s in args.sizes.split(",")}
-    problems = [i for i, (blocks, seed) in enumerate(shelf.BENCHMARK)
-                if seed in seeds and blocks in sizes]
+    seeds = None if args.seeds is None else {int(s) for s in args.seeds.split(",")}
+    sizes = None if args.sizes is None else {int(s) for s in args.sizes.split(",")}
+    problems = [i for i, (blocks, seed) in enumerate(package.BENCHMARK)
+                if (seeds is None or seed in seeds) and (sizes is None or blocks in sizes)]
     out = Path(args.out) if args.out else Path(tempfile.gettempdir()) / (
-        f"coast-z3-shelf-{os.getpid()}.jsonl")
-    rows = _load(out)
+        f"coast-z3-{args.domain}-{os.getpid()}.jsonl")
+    rows = [r for r in _load(out) if r.get("domain", "shelf") == args.domain]
     done = {(r["problem"], r["method"]) for r in rows}
     with tempfile.TemporaryDirectory() as tmp:
-        rules = Path(tmp) / "shelf_reference_constraints.py"
-        rules.write_text(shelf.REFERENCE_CONSTRAINTS, encoding="utf-8")
+        rules = Path(tmp) / f"{args.domain}_reference_constraints.py"
+        rules.write_text(package.REFERENCE_CONSTRAINTS, encoding="utf-8")
         with out.open("a", encoding="utf-8") as sink:
             for index in problems:
                 for method in methods:
                     if (index, method) in done:
                         continue
-                    row = run_one(index, method, args.max_time, str(rules), args.execute)
+                    row = run_one(index, method, args.max_time, str(rules), args.execute,
+                                  args.domain)
                     rows.append(row)
                     sink.write(json.dumps(row) + "\n")
                     sink.flush()
-                    print(f"problem {index:2d} ({row['blocks']} blocks) {method:>11}: "
+                    print(f"problem {index:2d} ({_size(row)} {DOMAINS[args.domain]}) "
+                          f"{method:>11}: "
                           f"{row['status']}, {row['refinement_failures']} failures, "
                           f"{row['total_time_s']:.2f} s"
                           + (f", execution {'ok' if row['execution']['ok'] else 'FAILED'}"
                              if "execution" in row else ""), file=sys.stderr, flush=True)
-    print(table(rows))
+    print(table(rows, DOMAINS[args.domain]))
     print(f"\nrows: {out}", file=sys.stderr)
     return 0
 

@@ -413,8 +413,11 @@ def test_kitchen_fixtures_two_arms_and_supports():
         q = left.ik_free(Pose((0.55, 0.0, 0.13), (1.0, 0.0, 0.0, 0.0)), lambda q: True,
                          np.random.default_rng(9))
         assert q is not None and not check(q)
+        pot = inside_of(world, "pot")  # the square inscribed in the round floor
+        assert pot.support == "pot" and pot.z == pytest.approx(0.01)
+        assert pot.high[0] - pot.low[0] == pytest.approx(0.2 / np.sqrt(2))
         with pytest.raises(SimError, match="not a container"):
-            inside_of(world, "pot")
+            inside_of(world, "plate")
 
 
 def test_a_seed_gives_the_same_motion_on_a_slow_machine(monkeypatch):

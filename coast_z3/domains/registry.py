@@ -4,7 +4,7 @@ check`` need to know about a domain, behind one small record.
 A domain contributes its benchmark problems (indices sorted by size), the picture and text
 description of a problem's scene, the grasp specification, its hand-written reference
 constraints file and, for a simulated domain, a physics replay of a plan. The bundled domains
-(toy, Shelf; Packing and Cooking later) and a user's own register the same way:
+(toy, Shelf, Cooking; Packing later) and a user's own register the same way:
 ``register_domain(name, factory)``, where ``factory()`` builds the :class:`BundledDomain`
 when the domain is first asked for (so listing domains imports no simulator).
 """
@@ -84,7 +84,25 @@ def _shelf() -> BundledDomain:
         lambda i: shelf.BENCHMARK[i][0])
 
 
-_FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy, "shelf": _shelf}
+def _cooking() -> BundledDomain:
+    from . import cooking
+    from .cooking import execute, picture
+
+    def execute_plan(index: int, plan: Sequence, gif: str | None = None):
+        return execute.execute(*cooking.entry(index), plan, gif)
+
+    return BundledDomain(
+        "cooking", "the paper's Cooking: two arms fry, steam and serve ingredients on plates, "
+        "pots covered by lids (PyBullet, two Pandas)",
+        len(cooking.BENCHMARK), cooking.benchmark_problem,
+        lambda i: picture.render_png(*cooking.entry(i)),
+        lambda i: picture.describe(*cooking.entry(i)),
+        cooking.GRASP_SPECIFICATION, cooking.REFERENCE_CONSTRAINTS, execute_plan,
+        lambda i: cooking.entry(i)[0])
+
+
+_FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy, "shelf": _shelf,
+                                                      "cooking": _cooking}
 
 
 def register_domain(name: str, factory: Callable[[], BundledDomain], *,

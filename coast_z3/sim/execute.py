@@ -67,6 +67,15 @@ class Executor:
                 self._step(self.steps_per_point)
         self._step(20)  # let the arm arrive
 
+    def hold(self, robot_name: str) -> None:
+        """Keep ``robot_name``'s arm where it is under position control (an arm that waits
+        while another moves; left to PyBullet's default motors it sags under gravity)."""
+        robot = self.world.robot(robot_name)
+        pb.setJointMotorControlArray(robot.id, [j.index for j in robot.arm], pb.POSITION_CONTROL,
+                                     targetPositions=[float(v) for v in robot.configuration()],
+                                     forces=[self.force] * len(robot.arm),
+                                     physicsClientId=self.world.client)
+
     def grasp(self, robot_name: str, body: str) -> None:
         robot = self.world.robot(robot_name)
         link = pb.getLinkState(robot.id, robot.tool_link, computeForwardKinematics=True,

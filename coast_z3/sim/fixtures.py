@@ -35,10 +35,23 @@ def add_container(world: World, name: str, inner=(0.24, 0.24, 0.10), position=(0
 
 
 def inside(world: World, container: str, inset: float = 0.0) -> Region:
-    """The floor of a container (from :func:`add_container`) between its walls, as a
-    placement region; ``inset`` keeps that far from the walls."""
-    if world.body(container).category != "container" or len(world.body(container).parts) != 5:
-        raise SimError(f"{container!r} is not a container made by add_container")
+    """The floor of a container (from :func:`add_container`) between its walls, or of a pot
+    (:func:`add_pot`) within its ring, as a placement region; ``inset`` keeps that far from
+    the walls. A pot's region is the square inscribed in its round floor (a rectangle is
+    what a region is; a footprint inside the square is inside the ring)."""
+    info = world.body(container)
+    if info.category == "pot":
+        floor = info.parts[0]
+        x, y, _ = world.pose(container).position
+        top = float(world.part_aabbs(container)[0][1][2])
+        half = floor.size[0] / 2 / np.sqrt(2) - inset
+        if half <= 0:
+            raise SimError(f"an inset of {inset} m leaves nothing inside {container!r}")
+        return Region((float(x - half), float(y - half)), (float(x + half), float(y + half)),
+                      top, container)
+    if info.category != "container" or len(info.parts) != 5:
+        raise SimError(f"{container!r} is not a container made by add_container or a pot "
+                       "made by add_pot")
     floor, east, west, north, south = world.part_aabbs(container)
     return Region((float(west[1][0] + inset), float(south[1][1] + inset)),
                   (float(east[0][0] - inset), float(north[0][1] - inset)),

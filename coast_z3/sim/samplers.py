@@ -44,14 +44,23 @@ class Grasp:
 
 def box_grasps(world: World, body: str, *, allowed: Sequence[Vec3] | None = None,
                tolerance_deg: float = 30.0, depth: float = 0.0, pregrasp: float = 0.08,
-               pose: Pose | None = None) -> list[Grasp]:
+               pose: Pose | None = None, part: int | None = None) -> list[Grasp]:
     """Every box grasp of ``body`` whose approach (at ``pose``, default its current pose)
     is within ``tolerance_deg`` of one of the ``allowed`` world directions (all if None).
-    ``depth`` moves the tool point from the centre back towards the approached face."""
+    ``depth`` moves the tool point from the centre back towards the approached face.
+    ``part`` grasps one box part of a compound body (a lid by its knob): the grasps of that
+    box where it sits in the body's frame."""
     info = world.body(body)
-    if len(info.parts) != 1:
-        raise SimError(f"{body!r} is not a box (it has {len(info.parts)} parts)")
-    size = np.array(info.size)
+    if part is None and len(info.parts) != 1:
+        raise SimError(f"{body!r} is not a box (it has {len(info.parts)} parts); "
+                       "name the part to grasp")
+    if part is not None and not 0 <= part < len(info.parts):
+        raise SimError(f"{body!r} has parts 0 to {len(info.parts) - 1}, not {part}")
+    chosen = info.parts[0 if part is None else part]
+    if chosen.cylinder:
+        raise SimError(f"part {part} of {body!r} is a cylinder, not a box")
+    size = np.array(chosen.size)
+    part_offset = np.array(chosen.offset)
     pose = world.pose(body) if pose is None else pose
     rotation = pose.matrix()[:3, :3]
     grasps: list[Grasp] = []
@@ -77,7 +86,7 @@ def box_grasps(world: World, body: str, *, allowed: Sequence[Vec3] | None = None
                     frame[:3, :3] = np.column_stack([x, y, z])
                     centre_offset = -approach * max(0.0, size[axis] / 2 - depth) \
                         if depth else np.zeros(3)
-                    frame[:3, 3] = centre_offset
+                    frame[:3, 3] = centre_offset + part_offset
                     grasps.append(Grasp(body, matrix_pose(frame), tuple(approach), pregrasp))
     return grasps
 
@@ -121,11 +130,13 @@ def _clear(world: World, body: str, margin: float, ignore: set[str],
 def sample_placements(world: World, body: str, region: Region, rng: np.random.Generator, *,
                       yaws: Sequence[float] = (0.0, np.pi / 2), margin: float = 0.002,
                       attempts: int = 50, ignore: Sequence[str] = ()) -> Iterator[Pose]:
-    """Stable, collision-free poses of box ``body`` resting on ``region``: yields until the
+    """Stable, collision-free poses of ``body`` (a box, or a compound body by the bounds of
+    its parts) resting on ``region``: yields until the
     ``attempts`` of one call run out (then yields None once, PDDLStream's "nothing this
     time"), and so on forever. Leaves the world as it was."""
-    info = world.body(body)
-    size = np.array(info.size)
+    low_local, high_local = local_bounds(world, body)
+    size = high_local - low_local
+    centre_xy = (low_local[:2] + high_local[:2]) / 2  # the footprint's centre, body frame
     skip = set(ignore)
     while True:
         found = None
@@ -142,13 +153,24 @@ def sample_placements(world: World, body: str, region: Region, rng: np.random.Ge
                 xy = rng.uniform(low, high)
                 rotation = np.array([[np.cos(yaw), -np.sin(yaw), 0],
                                      [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
-                pose = Pose((float(xy[0]), float(xy[1]), region.z + size[2] / 2 + margin),
+                xy = xy - rotation[:2, :2] @ centre_xy
+                pose = Pose((float(xy[0]), float(xy[1]), region.z - low_local[2] + margin),
                             matrix_quat(rotation))
                 world.set_pose(body, pose)
                 if _clear(world, body, margin, skip, region.support):
                     found = pose.rounded(5)
                     break
         yield found
+
+
+def local_bounds(world: World, body: str) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds of ``body``'s parts in its own frame (a box centred on its origin: minus
+    and plus half its size; a lid's origin is the bottom of its disc): what a placement
+    needs to rest the body's bottom on a surface."""
+    parts = world.body(body).parts
+    low = np.min([np.subtract(p.offset, np.divide(p.size, 2)) for p in parts], axis=0)
+    high = np.max([np.add(p.offset, np.divide(p.size, 2)) for p in parts], axis=0)
+    return low, high
 
 
 def stacking_region(world: World, below: str, inset: float = 0.0) -> Region:

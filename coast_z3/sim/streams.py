@@ -77,6 +77,10 @@ class MotionStreams:
     regions: dict[str, Region] = field(default_factory=dict)
     allowed_approaches: Sequence[Vec3] | None = None
     pose_predicate: str = "atpose"
+    #: a state's ``(atgrasp, arm, body, grasp)`` facts: what an arm (this one or another,
+    #: at its current configuration) holds; the body is carried there, an obstacle of the
+    #: motion like the arm holding it, instead of staying where the world last had it
+    grasp_predicate: str = "atgrasp"
     yaws: Sequence[float] = (0.0, np.pi / 2)
     #: RRT-Connect's budget in tree extensions (about a second here): a count, so that a
     #: seed gives the same trajectories however loaded the machine; ``motion_time`` adds an
@@ -96,8 +100,14 @@ class MotionStreams:
     def _apply(self, fluents: Iterable[Sequence]) -> None:
         """Put the bodies where the state's pose facts say (other facts are not geometry)."""
         for fact in fluents or ():
-            if str(fact[0]).lower() == self.pose_predicate:
+            name = str(fact[0]).lower()
+            if name == self.pose_predicate:
                 self.world.set_pose(fact[1], fact[2])
+            elif name == self.grasp_predicate and len(fact) == 4 and fact[1] in \
+                    self.world.robots:
+                holder = self.world.robot(fact[1])
+                self.world.set_pose(fact[2], _body_at(holder.tool_pose(), fact[3]))
+                self.world.attach(fact[2], fact[1])
 
     def _checker(self, ignore: Sequence[str] = ()) -> CollisionChecker:
         return CollisionChecker(self.world, self.robot, margin=self.margin, ignore=ignore)

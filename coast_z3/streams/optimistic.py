@@ -256,33 +256,55 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
     ``goal``: what the goal relies on after the last step joins the stream plan too (a goal
     ``(In b r)`` derived from ``(Contain b p r)`` needs the result that certifies it)."""
     needed: dict[tuple[str, tuple[str, ...], int], StreamResult] = {}
-    stack: list[Atom] = []
+    stack: list[tuple[Atom, int]] = []
     for step, (name, args) in enumerate(plan):
-        stack.extend(relied_atoms(domain, name, args,
-                                  None if states is None else states[step]))
+        stack.extend((atom, step) for atom in relied_atoms(
+            domain, name, args, None if states is None else states[step]))
     if goal is not None:
+        at_goal: list[Atom] = []
         if states is not None and len(states) > len(plan):
-            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, stack)
+            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, at_goal)
         else:
-            _condition_atoms(goal, {}, stack)
+            _condition_atoms(goal, {}, at_goal)
+        stack.extend((atom, len(plan)) for atom in at_goal)
+    first_use: dict[tuple[str, tuple[str, ...], int], int] = {}
+    # earliest steps first, so that a result's first use is the step it is first met at
+    stack.sort(key=lambda entry: -entry[1])
     while stack:
-        atom = stack.pop()
+        atom, step = stack.pop()
         result = optimistic.certified_by.get(atom)
         if result is None:
             continue
         if result.key in needed:
             continue
         needed[result.key] = result
-        stack.extend(result.domain)
+        first_use[result.key] = step
+        stack.extend(sorted(((a, step) for a in result.domain), key=lambda e: str(e[0])))
     # producers first: a result comes after every result that made one of its inputs
     producer = {o: r for r in optimistic.results for o in r.outputs}
     ordered: list[StreamResult] = []
     placed: set[tuple[str, tuple[str, ...], int]] = set()
 
+    def read(result: StreamResult) -> list[str]:
+        """The objects a result depends on: its inputs and, for a fluent stream, the
+        arguments of its fluent facts in the state where it is first used (a placement
+        reading where another body was put must come after the result that put it there)."""
+        values = list(result.inputs)
+        step = first_use.get(result.key)
+        if result.stream.fluents and states is not None and step is not None \
+                and step < len(states):
+            fluent = set(result.stream.fluents)
+            values += [x for a in sorted(states[step], key=str) if a.predicate in fluent
+                       for x in a.args]
+        return values
+
+    started: set[tuple[str, tuple[str, ...], int]] = set()
+
     def place(result: StreamResult) -> None:
-        if result.key in placed:
+        if result.key in placed or result.key in started:
             return
-        for value in result.inputs:
+        started.add(result.key)
+        for value in read(result):
             made_by = producer.get(value)
             if made_by is not None and made_by.key in needed:
                 place(made_by)
