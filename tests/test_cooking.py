@@ -256,9 +256,10 @@ def test_registry_render_and_describe(capsys):
 
 
 def test_end_to_end_plan_refine_execute(capsys):
-    """A two-ingredient problem: solved with the reference file without a refinement
-    failure, and the plan, replayed in physics, cooks and serves each as asked."""
-    code = main(["solve", "--domain", "cooking", "--problem", "0", "--method", "viz-coast",
+    """Problem 1 (red fried onto the left plate, green raw to the middle one): solved with
+    the reference file without a refinement failure, and the plan, replayed in physics,
+    fries red (it comes to rest in the left pot) and serves both where asked."""
+    code = main(["solve", "--domain", "cooking", "--problem", "1", "--method", "viz-coast",
                  "--constraints", "reference", "--execute", "--json"])
     payload = json.loads(capsys.readouterr().out)
     assert code == 0, payload

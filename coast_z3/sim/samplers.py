@@ -112,13 +112,16 @@ class Region:
 
 
 def _clear(world: World, body: str, margin: float, ignore: set[str],
-           support: str | None) -> bool:
-    """No body within ``margin`` of ``body``; the support may touch it, not go into it."""
+           support: str | None, clearance: dict[str, float] | None = None) -> bool:
+    """No body within ``margin`` of ``body`` (within ``clearance[category]`` of a body of
+    that category); the support may touch it, not go into it."""
     info = world.body(body)
     for other, other_info in world.bodies.items():
         if other == body or other in ignore:
             continue
-        if pb.getClosestPoints(info.id, other_info.id, -margin if other == support else margin,
+        distance = -margin if other == support else max(
+            margin, (clearance or {}).get(other_info.category, margin))
+        if pb.getClosestPoints(info.id, other_info.id, distance,
                                physicsClientId=world.client):
             return False
     for robot in world.robots.values():
@@ -129,11 +132,13 @@ def _clear(world: World, body: str, margin: float, ignore: set[str],
 
 def sample_placements(world: World, body: str, region: Region, rng: np.random.Generator, *,
                       yaws: Sequence[float] = (0.0, np.pi / 2), margin: float = 0.002,
-                      attempts: int = 50, ignore: Sequence[str] = ()) -> Iterator[Pose]:
+                      attempts: int = 50, ignore: Sequence[str] = (),
+                      clearance: dict[str, float] | None = None) -> Iterator[Pose]:
     """Stable, collision-free poses of ``body`` (a box, or a compound body by the bounds of
     its parts) resting on ``region``: yields until the
     ``attempts`` of one call run out (then yields None once, PDDLStream's "nothing this
-    time"), and so on forever. Leaves the world as it was."""
+    time"), and so on forever. ``clearance`` keeps that far from bodies of a category (room
+    for the fingers between ingredients). Leaves the world as it was."""
     low_local, high_local = local_bounds(world, body)
     size = high_local - low_local
     centre_xy = (low_local[:2] + high_local[:2]) / 2  # the footprint's centre, body frame
@@ -157,7 +162,7 @@ def sample_placements(world: World, body: str, region: Region, rng: np.random.Ge
                 pose = Pose((float(xy[0]), float(xy[1]), region.z - low_local[2] + margin),
                             matrix_quat(rotation))
                 world.set_pose(body, pose)
-                if _clear(world, body, margin, skip, region.support):
+                if _clear(world, body, margin, skip, region.support, clearance):
                     found = pose.rounded(5)
                     break
         yield found

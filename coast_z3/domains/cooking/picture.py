@@ -45,7 +45,7 @@ def label(world: World, camera: Camera, image):
 
 def _mark_tables(world: World) -> None:
     for name, ((x, y), _) in TABLE_AREAS.items():
-        world.add_marker(name, (0.28, 0.28, 0.001), (x, y, 0.0005), "white")
+        world.add_marker(name, (0.34, 0.34, 0.001), (x, y, 0.0005), "white")
 
 
 def render_png(ingredients: int, seed: int) -> bytes:

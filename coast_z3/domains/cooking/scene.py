@@ -20,18 +20,18 @@ from ...sim.world import World
 
 ARMS = ("left", "right")
 ARM_Y = 0.45
-PLATE_DIAMETER, PLATE_THICKNESS = 0.18, 0.012
-POT_DIAMETER, POT_HEIGHT, POT_WALL = 0.26, 0.06, 0.01
-LID_DIAMETER, LID_THICKNESS, KNOB = 0.28, 0.01, (0.04, 0.04, 0.04)
+PLATE_DIAMETER, PLATE_THICKNESS = 0.22, 0.012
+POT_DIAMETER, POT_HEIGHT, POT_WALL = 0.32, 0.06, 0.01
+LID_DIAMETER, LID_THICKNESS, KNOB = 0.34, 0.01, (0.04, 0.04, 0.04)
 INGREDIENT = (0.04, 0.04, 0.04)
 #: where things stand, (x, y) on the table; the right side mirrors the left
 PLATES = {"plate-left": (0.45, ARM_Y), "plate-middle": (0.50, 0.0),
           "plate-right": (0.45, -ARM_Y)}
-POTS = {"pot-left": (0.42, ARM_Y + 0.36), "pot-right": (0.42, -ARM_Y - 0.36)}
+POTS = {"pot-left": (0.45, ARM_Y + 0.40), "pot-right": (0.45, -ARM_Y - 0.40)}
 LIDS = {"lid-left": "pot-left", "lid-right": "pot-right"}  # each lid starts on its pot
 #: a patch of table beside each arm where a lid may be put down: (x, y) centre, half sizes
-TABLE_AREAS = {"table-left": ((0.12, ARM_Y + 0.42), (0.03, 0.03)),
-               "table-right": ((0.12, -ARM_Y - 0.42), (0.03, 0.03))}
+TABLE_AREAS = {"table-left": ((0.09, ARM_Y + 0.47), (0.02, 0.02)),
+               "table-right": ((0.09, -ARM_Y - 0.47), (0.02, 0.02))}
 SIDES = {"left": ("plate-left", "pot-left", "table-left"),
          "right": ("plate-right", "pot-right", "table-right")}
 FRYER, STEAMER = "pot-left", "pot-right"

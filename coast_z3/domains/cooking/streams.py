@@ -43,11 +43,14 @@ TURNS = tuple(Pose((0.0, 0.0, 0.0), (0.0, 0.0, float(np.sin(a / 2)), float(np.co
 #: how far a lid's centre may be from the centre of what it is put on (it covers a plate or
 #: a pot whole), and an ingredient's footprint from a round surface's edge
 LID_SLACK, EDGE = 0.005, 0.005
-#: an ingredient's footprint this far inside a pot's inscribed square: its centre within 3 cm
-#: of the pot's centre. The hand is 20 cm long across its fingers and the pot 26 cm across:
+#: an ingredient's footprint this far inside a pot's inscribed square: its centre within 5 cm
+#: of the pot's centre. The hand is 20 cm long across its fingers and the pot 32 cm across:
 #: further out the hand hits the wall (measured: 4 cm off-centre in a 20 cm pot, every IK
 #: solution had the hand in the wall)
-POT_INSET = 0.042
+POT_INSET = 0.043
+#: an ingredient keeps 2.5 cm from other ingredients: room for a finger (in a 26 cm pot with
+#: ingredients 2 cm apart, 5 of 10 picks of the second one found no collision-free grasp)
+FINGER_ROOM = {"ingredient": 0.025}
 #: the fingers close 1.5 cm below a cube's top (0.5 cm above an ingredient's centre): at its
 #: centre the fingertips came within the collision margin of the plate under it
 GRASP_DEPTH = 0.015
@@ -127,8 +130,9 @@ class CookingStreams:
             with self.world.preserved():
                 self._state(fluents, skip=body)
                 region = self.region(body, surface)
+                room = FINGER_ROOM if self.world.body(body).category == "ingredient" else None
                 pose = next(sample_placements(self.world, body, region, self.rng, yaws=(0.0,),
-                                              attempts=30))
+                                              attempts=30, clearance=room))
             yield None if pose is None else (pose,)
 
     # ------------------------------------------------------------------ arm plans
