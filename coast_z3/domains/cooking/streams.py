@@ -43,11 +43,15 @@ TURNS = tuple(Pose((0.0, 0.0, 0.0), (0.0, 0.0, float(np.sin(a / 2)), float(np.co
 #: how far a lid's centre may be from the centre of what it is put on (it covers a plate or
 #: a pot whole), and an ingredient's footprint from a round surface's edge
 LID_SLACK, EDGE = 0.005, 0.005
-#: an ingredient's footprint this far inside a pot's inscribed square: its centre within 5 cm
-#: of the pot's centre. The hand is 20 cm long across its fingers and the pot 32 cm across:
-#: further out the hand hits the wall (measured: 4 cm off-centre in a 20 cm pot, every IK
-#: solution had the hand in the wall)
-POT_INSET = 0.043
+#: where an ingredient's centre may be in a pot: one of its two halves, 3.5-7 cm from the
+#: centre in x and within 1.5 cm of it in y. The hand is 20 cm long across its fingers and
+#: the pot 32 cm across: with the fingers closing along y (one of the grasp's two wrist
+#: turns) the hand fits 7 cm off centre in x (it hits the wall further out: 4 cm off centre
+#: in a 20 cm pot, every IK solution had the hand in the wall), and two ingredients, one in
+#: each half, are 7 cm apart: room for a finger. Anywhere within 5 cm of the centre, one
+#: ingredient in the middle left no room for a second (a refinement failure of viz-coast with
+#: the reference file on problem 7).
+POT_HALF = ((0.035, 0.07), (-0.015, 0.015))
 #: an ingredient keeps 2.5 cm from other ingredients: room for a finger (in a 26 cm pot with
 #: ingredients 2 cm apart, 5 of 10 picks of the second one found no collision-free grasp)
 FINGER_ROOM = {"ingredient": 0.025}
@@ -88,12 +92,13 @@ class CookingStreams:
         self.home = {arm: Conf(arm, home) for arm, home in self.homes.items()}
 
     # ------------------------------------------------------------------ regions
-    def region(self, body: str, surface: str) -> Region:
+    def region(self, body: str, surface: str, half_index: int = 0) -> Region:
         """Where ``body``'s footprint may go on ``surface`` (with the bodies where the
         state put them). A lid covers what it is put on: its centre within a few
         millimetres of a plate's or a pot's centre or of another lid's (then the knob is in
         its way), anywhere on a table patch. An ingredient stands on the square inscribed
-        in a plate's or a lid's disc, or on a pot's floor."""
+        in a plate's or a lid's disc, or in one half of a pot's floor (``half_index`` 0 or
+        1, :data:`POT_HALF`)."""
         lid = self.world.body(body).category == "lid"
         if surface in self.scene.table_areas:
             area = self.scene.table_areas[surface]
@@ -108,7 +113,13 @@ class CookingStreams:
                 return _centred(x, y, LID_DIAMETER / 2 + LID_SLACK, top, surface)
             from ...sim.fixtures import inside
 
-            return inside(self.world, surface, inset=POT_INSET)
+            floor = inside(self.world, surface)
+            (near, far), (low_y, high_y) = POT_HALF
+            half = INGREDIENT[0] / 2
+            side = 1.0 if half_index == 0 else -1.0
+            xs = sorted((x + side * near, x + side * far))
+            return Region((xs[0] - half, y + low_y - half), (xs[1] + half, y + high_y + half),
+                          floor.z, floor.support)
         disc_top = float(self.world.part_aabbs(surface)[0][1][2])
         if lid:
             return _centred(x, y, LID_DIAMETER / 2 + LID_SLACK, disc_top, surface)
@@ -126,13 +137,17 @@ class CookingStreams:
     def sample_place(self, body: str, surface: str, fluents=()) -> Iterator[tuple[Pose] | None]:
         """Poses of ``body`` resting on ``surface``, clear of every body where the state
         puts them (``body`` itself is in the hand)."""
+        room = FINGER_ROOM if self.world.body(body).category == "ingredient" else None
         while True:
+            pose = None
             with self.world.preserved():
                 self._state(fluents, skip=body)
-                region = self.region(body, surface)
-                room = FINGER_ROOM if self.world.body(body).category == "ingredient" else None
-                pose = next(sample_placements(self.world, body, region, self.rng, yaws=(0.0,),
-                                              attempts=30, clearance=room))
+                for half in self.rng.permutation(2):  # a pot's two halves (else the same)
+                    region = self.region(body, surface, int(half))
+                    pose = next(sample_placements(self.world, body, region, self.rng,
+                                                  yaws=(0.0,), attempts=15, clearance=room))
+                    if pose is not None:
+                        break
             yield None if pose is None else (pose,)
 
     # ------------------------------------------------------------------ arm plans
