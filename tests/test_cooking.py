@@ -113,6 +113,22 @@ def test_settle_check_sees_what_falls_when_its_support_goes():
         assert world.pose("cube") == before  # the world is put back
 
 
+def test_what_another_arm_holds_is_carried_in_its_hand(kitchen):
+    """An (atgrasp arm body grasp) fact puts the body in that arm's hand, attached to it, so
+    the other arm's checks see it there and not where the world last had it."""
+    made, streams = kitchen
+    world = made.world
+    (grasp,) = next(streams.sample_grasp("lid-right"))
+    before = world.pose("lid-right")
+    with world.preserved():
+        streams.motion["left"].apply([("atgrasp", "right", "lid-right", grasp)])
+        tool = np.array(world.robot("right").tool_pose().position)
+        held = np.array(world.pose("lid-right").position)
+        assert world.attachments["lid-right"].robot == "right"
+        assert np.linalg.norm(held + [0.0, 0.0, 0.035] - tool) < 1e-6  # the knob in the hand
+    assert world.pose("lid-right") == before and "lid-right" not in world.attachments
+
+
 # ---------------------------------------------------------------------- the five facts
 def test_1_a_covered_pot_blocks_the_hand(kitchen):
     """Into the steamer with its lid on: the placement fits under the lid, the hand does

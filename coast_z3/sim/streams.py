@@ -97,8 +97,14 @@ class MotionStreams:
     ik_seed: Sequence[float] | None = None
 
     # ------------------------------------------------------------------ fluents
+    def apply(self, fluents: Iterable[Sequence]) -> None:
+        """Put the bodies where the state's facts say (inside a ``world.preserved()``): a
+        domain's own streams set up a state this way before their own checks."""
+        self._apply(fluents)
+
     def _apply(self, fluents: Iterable[Sequence]) -> None:
-        """Put the bodies where the state's pose facts say (other facts are not geometry)."""
+        """Put the bodies where the state's pose facts say and what an arm holds in its hand
+        (other facts are not geometry)."""
         for fact in fluents or ():
             name = str(fact[0]).lower()
             if name == self.pose_predicate:

@@ -41,7 +41,8 @@ from .streams import CookingStreams
 MIN_INGREDIENTS, MAX_INGREDIENTS = 2, 5
 STATES = ("fried", "steamed", "raw")
 START_PLATES = ("plate-left", "plate-right")
-PLATE_CAPACITY = 3  # ingredients a plate is asked to hold at the start or in the goal
+PLATE_CAPACITY = 3  # ingredients a plate holds at the start (at most: room to pick)
+GOAL_CAPACITY = 2  # ingredients the goal asks of one plate: a third may pass through it
 STEAMED_AT_MOST = 2  # the steamer holds two ingredients where the hand can reach them
 #: each arm's home: the Panda's ready pose, hand pointing down 0.5 m above the table in front
 #: of its base; grasps come from above, so pre-grasps are in the same family (short motions)
@@ -74,8 +75,9 @@ class Task:
 
 def task(ingredients: int, seed: int) -> Task:
     """The seeded task: ingredients on the two outer plates (at most three on one), each
-    given a state and a plate (at most three asked of one plate, at most two steamed: what
-    the steamer holds at once); not every ingredient may stay raw where it is."""
+    given a state and a plate (at most two asked of one plate, so that a third can pass
+    through it; at most two steamed: what the steamer holds at once); not every ingredient
+    may stay raw where it is."""
     if not MIN_INGREDIENTS <= ingredients <= MAX_INGREDIENTS:
         raise ValueError(f"Cooking problems have {MIN_INGREDIENTS} to {MAX_INGREDIENTS} "
                          f"ingredients, not {ingredients}")
@@ -86,7 +88,7 @@ def task(ingredients: int, seed: int) -> Task:
         states = [str(STATES[int(rng.integers(len(STATES)))]) for _ in names]
         plates = [str(tuple(PLATES)[int(rng.integers(len(PLATES)))]) for _ in names]
         full = any(start.count(p) > PLATE_CAPACITY for p in START_PLATES) or any(
-            plates.count(p) > PLATE_CAPACITY for p in PLATES) or \
+            plates.count(p) > GOAL_CAPACITY for p in PLATES) or \
             states.count("steamed") > STEAMED_AT_MOST
         idle = all(s == "raw" and a == b for s, a, b in zip(states, start, plates))
         if not full and not idle:

@@ -59,6 +59,12 @@ FINGER_ROOM = {"ingredient": 0.025}
 #: centre the fingertips came within the collision margin of the plate under it
 GRASP_DEPTH = 0.015
 SETTLE_STEPS = 60  # physics steps of the lifting check (240 are a simulated second)
+#: an ingredient on a plate or a lid stands on a ring around its centre (metres from it, the
+#: cube's centre): a plate (26 cm) holds three 4 cm cubes there with room for a finger, a lid
+#: (34 cm) keeps them off its knob. Sampled uniformly over the square inscribed in the disc,
+#: one ingredient near the middle of the middle plate left no room for a second (viz-coast,
+#: reference file, problem 8: a refinement failure at sample-place)
+RINGS = {"plate": (0.055, 0.07), "lid": (0.065, 0.09)}
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,18 +143,37 @@ class CookingStreams:
     def sample_place(self, body: str, surface: str, fluents=()) -> Iterator[tuple[Pose] | None]:
         """Poses of ``body`` resting on ``surface``, clear of every body where the state
         puts them (``body`` itself is in the hand)."""
-        room = FINGER_ROOM if self.world.body(body).category == "ingredient" else None
+        ingredient = self.world.body(body).category == "ingredient"
+        room = FINGER_ROOM if ingredient else None
+        ring = RINGS.get(self.world.body(surface).category) if ingredient and \
+            surface in self.world.bodies else None
         while True:
             pose = None
             with self.world.preserved():
                 self._state(fluents, skip=body)
-                for half in self.rng.permutation(2):  # a pot's two halves (else the same)
-                    region = self.region(body, surface, int(half))
+                if ring is not None:
+                    regions = [self._on_ring(body, surface, ring) for _ in range(30)]
+                else:  # a pot's two halves, else the one region
+                    regions = [self.region(body, surface, int(half)) for half in
+                               self.rng.permutation(2)]
+                for region in regions:
                     pose = next(sample_placements(self.world, body, region, self.rng,
-                                                  yaws=(0.0,), attempts=15, clearance=room))
+                                                  yaws=(0.0,), attempts=1 if ring else 15,
+                                                  clearance=room))
                     if pose is not None:
                         break
             yield None if pose is None else (pose,)
+
+    def _on_ring(self, body: str, surface: str, ring: tuple[float, float]) -> Region:
+        """A footprint-sized region at a random point of ``ring`` around ``surface``'s
+        centre, on its top (a plate's or a lid's disc)."""
+        x, y, _ = self.world.pose(surface).position
+        radius = self.rng.uniform(*ring)
+        angle = self.rng.uniform(-np.pi, np.pi)
+        cx, cy = x + radius * np.cos(angle), y + radius * np.sin(angle)
+        half = INGREDIENT[0] / 2 + 0.001
+        top = float(self.world.part_aabbs(surface)[0][1][2])
+        return Region((cx - half, cy - half), (cx + half, cy + half), top, surface)
 
     # ------------------------------------------------------------------ arm plans
     def plan_pick(self, arm: str, body: str, grasp: Grasp, pose: Pose, fluents=()
@@ -214,7 +239,7 @@ class CookingStreams:
         """Put the bodies where the state says (inside a ``world.preserved()``)."""
         for robot, home in self.homes.items():
             self.world.robot(robot).set_configuration(home)
-        self.motion[next(iter(self.motion))]._apply(self._fluents(fluents, skip, arm))
+        self.motion[next(iter(self.motion))].apply(self._fluents(fluents, skip, arm))
 
     def stream_map(self) -> dict:
         return {"sample-grasp": from_gen_fn(self.sample_grasp),
