@@ -63,6 +63,9 @@ def test_benchmark_set_is_fixed_sorted_and_seeded():
     for task in tasks:
         assert all(plate in cooking.START_PLATES for _, plate in task.start)
         assert not all(s == "raw" and p == dict(task.start)[n] for n, s, p in task.goal)
+        plates = [p for _, _, p in task.goal]
+        assert max(plates.count(p) for p in plates) <= cooking.GOAL_CAPACITY
+        assert [s for _, s, _ in task.goal].count("steamed") <= cooking.STEAMED_AT_MOST
     with pytest.raises(ValueError, match="2 to 5 ingredients"):
         cooking.task(6, 0)
 
