@@ -194,9 +194,31 @@ class CookingStreams:
     def plan_place(self, arm: str, body: str, grasp: Grasp, pose: Pose, fluents=()
                    ) -> Iterator[tuple[ArmPlan] | None]:
         """The arm's way to put ``body`` down at ``pose``: holding it on the way in, the
-        hand empty on the way out."""
+        hand empty on the way out. The pose must still leave room for a finger to the
+        other ingredients where this state puts them: a pose is sampled for the state of its
+        first use, and a second visit to the same plate may find others beside it (problem
+        23: the pick from there failed later)."""
         while True:
+            if not self._room(body, pose, fluents):
+                yield None
+                continue
             yield self._plan(arm, body, grasp, pose, fluents, holding_in=True)
+
+    def _room(self, body: str, pose: Pose, fluents) -> bool:
+        """No other ingredient within the finger room of ``body`` at ``pose``."""
+        import pybullet as pb
+
+        if self.world.body(body).category != "ingredient":
+            return True
+        with self.world.preserved():
+            self._state(fluents, skip=body)
+            self.world.set_pose(body, pose)
+            me = self.world.body(body).id
+            return not any(
+                pb.getClosestPoints(me, info.id, FINGER_ROOM["ingredient"] - 0.001,
+                                    physicsClientId=self.world.client)
+                for name, info in self.world.bodies.items()
+                if name != body and info.category == "ingredient")
 
     def _plan(self, arm: str, body: str, grasp: Grasp, pose: Pose, fluents,
               holding_in: bool) -> tuple[ArmPlan] | None:
