@@ -198,6 +198,23 @@ def test_5_lifting_a_lid_drops_what_lies_on_it(kitchen):
                                         fluents=loaded))
 
 
+def test_a_place_needs_room_for_a_finger_in_its_own_state(kitchen):
+    """A pose is sampled for the state of its first use; a later place at the same pose
+    with another ingredient put beside it since fails (before, it was planned, and the pick
+    from there failed: problem 23)."""
+    made, streams = kitchen
+    world = made.world
+    state = _state(world)
+    pose = _place(streams, "green", "plate-middle", state)
+    assert pose is not None and streams._room("green", pose, state)
+    x, y, z = pose.position
+    beside = Pose((x + 0.06, y, z))  # 2 cm between the cubes: no room for a finger
+    crowded = _state(world, red=beside)
+    (grasp,) = next(streams.sample_grasp("green"))
+    assert not streams._room("green", pose, crowded)
+    assert next(streams.plan_place("right", "green", grasp, pose, fluents=crowded)) is None
+
+
 # ---------------------------------------------------------------------- the loop's order
 FLUENT_DOMAIN = """(define (domain two-fluent) (:requirements :strips)
   (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)
