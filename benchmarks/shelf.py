@@ -1,8 +1,8 @@
 """Shelf benchmark: the 30 problems of the paper's Shelf domain, by number of blocks
-(``--domain packing``: Packing's 30, by number of items; any domain with a benchmark set and
-a reference file).
+(``--domain packing``: Packing's 30, by number of items; ``--domain cooking``: Cooking's 30, by
+number of ingredients; any domain with a benchmark set and a reference file).
 
-    python benchmarks/shelf.py [--domain shelf|packing] [--methods M,M] [--seeds 0,1,...]
+    python benchmarks/shelf.py [--domain shelf|packing|cooking] [--methods M,M] [--seeds 0,1,...]
                                [--sizes N,N] [--max-time S] [--execute] [--out FILE.jsonl]
 
 For each problem and method (``viz-coast`` with the domain's hand-written reference
@@ -121,11 +121,11 @@ def _ratio(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--domain", default="shelf", help="shelf (default) or packing")
+    parser.add_argument("--domain", default="shelf", help="shelf (default), packing or cooking")
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--seeds", default="0,1,2,3,4",
                         help="which problems of each size (benchmark seeds; Shelf has 5 a "
-                        "size, Packing 7-8)")
+                        "size, Packing and Cooking 7-8)")
     parser.add_argument("--sizes", default=None, help="default: every size of the domain")
     parser.add_argument("--max-time", type=float, default=60.0)
     parser.add_argument("--execute", action="store_true",
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown domain {args.domain!r}")
     module = _module(args.domain)
     sizes_of = get_domain(args.domain).problem_sizes
-    size_name = "blocks" if args.domain == "shelf" else "items"
+    size_name = {"shelf": "blocks", "cooking": "ingredients"}.get(args.domain, "items")
 
     methods = [m for m in args.methods.split(",") if m]
     unknown = sorted(set(methods) - set(METHODS))

@@ -282,13 +282,14 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
         stack.extend((atom, step) for atom in relied_atoms(
             domain, name, args, None if states is None else states[step]))
     if goal is not None:
-        atoms: list[Atom] = []
+        at_goal: list[Atom] = []
         if states is not None and len(states) > len(plan):
-            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, atoms)
+            _DerivedSupport(domain, states[len(plan)]).walk(goal, {}, True, at_goal)
         else:
-            _condition_atoms(goal, {}, atoms)
-        stack.extend((atom, len(plan)) for atom in atoms)
-    stack.reverse()  # pop the first step's atoms first
+            _condition_atoms(goal, {}, at_goal)
+        stack.extend((atom, len(plan)) for atom in at_goal)
+    # earliest steps first, so that a result is first met at the first step relying on it
+    stack.sort(key=lambda entry: -entry[1])
     while stack:
         atom, step = stack.pop()
         result = optimistic.certified_by.get(atom)
@@ -299,16 +300,32 @@ def stream_plan(domain: Domain, plan: Sequence[tuple[str, Sequence[str]]],
             continue
         needed[result.key] = result
         first_step[result.key] = step
-        stack.extend((d, step) for d in result.domain)
+        stack.extend(sorted(((a, step) for a in result.domain), key=lambda e: str(e[0])))
     # producers first: a result comes after every result that made one of its inputs
     producer = {o: r for r in optimistic.results for o in r.outputs}
     ordered: list[StreamResult] = []
     placed: set[tuple[str, tuple[str, ...], int]] = set()
 
+    def read(result: StreamResult) -> list[str]:
+        """The objects a result depends on: its inputs and, for a fluent stream, the
+        arguments of its fluent facts in the state where it is first used (a placement
+        reading where another body was put must come after the result that put it there)."""
+        values = list(result.inputs)
+        step = first_step.get(result.key)
+        if result.stream.fluents and states is not None and step is not None \
+                and step < len(states):
+            fluent = set(result.stream.fluents)
+            values += [x for a in sorted(states[step], key=str) if a.predicate in fluent
+                       for x in a.args]
+        return values
+
+    started: set[tuple[str, tuple[str, ...], int]] = set()
+
     def place(result: StreamResult) -> None:
-        if result.key in placed:
+        if result.key in placed or result.key in started:
             return
-        for value in result.inputs:
+        started.add(result.key)
+        for value in read(result):
             made_by = producer.get(value)
             if made_by is not None and made_by.key in needed:
                 place(made_by)
