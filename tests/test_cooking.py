@@ -252,7 +252,7 @@ def test_a_fluent_stream_runs_after_the_results_its_state_reads():
                           {"sample-pose": from_gen_fn(sample)}, init,
                           ("and", ("In", "a", (5.0, 7.0)), ("In", "b", (10.0, 12.0))))
     result = refine_incremental(load(problem), "pysat", max_failures=20, attempts=2)
-    assert result.status == "solved", result.reason
+    assert result.status.json_status == "solved", result.reason
 
 
 # ---------------------------------------------------------------------- the domain's pieces

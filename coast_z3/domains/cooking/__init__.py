@@ -17,13 +17,13 @@ reference file in ``benchmarks/shelf.py --domain cooking``'s committed run.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 
 import numpy as np
 
 from ...sim.robot import PANDA_READY
 from ...sim.world import World
 from ...streams.language import PDDLProblem
+from ..packaged import domain_files
 from .scene import (
     ARMS,
     FRYER,
@@ -49,20 +49,13 @@ STEAMED_AT_MOST = 2  # the steamer holds two ingredients where the hand can reac
 HOME = tuple(float(v) for v in PANDA_READY)
 
 
-def _text(name: str) -> str:
-    return resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
-
-
-DOMAIN_PDDL = _text("domain.pddl")
-STREAM_PDDL = _text("stream.pddl")
-GRASP_SPECIFICATION = _text("grasp.txt")
+_FILES = domain_files(__package__)
+DOMAIN_PDDL = _FILES.domain_pddl
+STREAM_PDDL = _FILES.stream_pddl
+GRASP_SPECIFICATION = _FILES.grasp_specification
 #: the hand-written reference constraints file (not VLM output: a person wrote it)
-REFERENCE_CONSTRAINTS = _text("reference_constraints.py")
-
-
-def reference_constraints_path():
-    """The hand-written reference file as a path the constraint loader can open."""
-    return resources.as_file(resources.files(__package__).joinpath("reference_constraints.py"))
+REFERENCE_CONSTRAINTS = _FILES.reference_constraints
+reference_constraints_path = _FILES.reference_constraints_path
 
 
 @dataclass(frozen=True, slots=True)

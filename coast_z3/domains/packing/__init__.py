@@ -21,7 +21,6 @@ with 7, 8, 8, 7 problems, sorted by size), every one solved with the reference f
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 
 import numpy as np
 
@@ -30,6 +29,7 @@ from ...sim import fixtures
 from ...sim.geometry import Pose
 from ...sim.world import World
 from ...streams.language import PDDLProblem
+from ..packaged import domain_files
 
 #: the box: inside 16 cm (x) by 28 cm (y), walls 3 cm tall and 1 cm thick, floor 1 cm
 BOX_INNER = (0.16, 0.28, 0.03)
@@ -52,20 +52,13 @@ ROW = 3  # blocks in a row on the floor or on a slab
 HOME = (0.559, -0.362, -0.513, -2.341, -0.194, 2.015, -0.628)
 
 
-def _text(name: str) -> str:
-    return resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
-
-
-DOMAIN_PDDL = _text("domain.pddl")
-STREAM_PDDL = _text("stream.pddl")
-GRASP_SPECIFICATION = _text("grasp.txt")
+_FILES = domain_files(__package__)
+DOMAIN_PDDL = _FILES.domain_pddl
+STREAM_PDDL = _FILES.stream_pddl
+GRASP_SPECIFICATION = _FILES.grasp_specification
 #: the hand-written reference constraints file (not VLM output: a person wrote it)
-REFERENCE_CONSTRAINTS = _text("reference_constraints.py")
-
-
-def reference_constraints_path():
-    """The hand-written reference file as a path the constraint loader can open."""
-    return resources.as_file(resources.files(__package__).joinpath("reference_constraints.py"))
+REFERENCE_CONSTRAINTS = _FILES.reference_constraints
+reference_constraints_path = _FILES.reference_constraints_path
 
 
 def fits(kinds: tuple[str, ...]) -> bool:

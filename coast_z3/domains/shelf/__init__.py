@@ -17,7 +17,6 @@ with the reference file in ``benchmarks/shelf.py``'s committed run.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 
 import numpy as np
 
@@ -25,6 +24,7 @@ from ...errors import OptionError
 from ...sim.scenes import COLUMNS, ROWS, ShelfScene, shelf_scene, tile_centres
 from ...sim.world import World
 from ...streams.language import PDDLProblem
+from ..packaged import domain_files
 from .streams import ShelfStreams
 
 GOAL_TILE = "t11"
@@ -39,21 +39,13 @@ MIN_BLOCKS, MAX_BLOCKS = 3, 8
 HOME = (-0.052, -1.277, 0.163, -2.858, 2.846, 3.127, 1.237)
 
 
-def _text(name: str) -> str:
-    return resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
-
-
-DOMAIN_PDDL = _text("domain.pddl")
-STREAM_PDDL = _text("stream.pddl")
-GRASP_SPECIFICATION = _text("grasp.txt")
+_FILES = domain_files(__package__)
+DOMAIN_PDDL = _FILES.domain_pddl
+STREAM_PDDL = _FILES.stream_pddl
+GRASP_SPECIFICATION = _FILES.grasp_specification
 #: the hand-written reference constraints file (not VLM output: a person wrote it)
-REFERENCE_CONSTRAINTS = _text("reference_constraints.py")
-
-
-def reference_constraints_path():
-    """The hand-written reference file as a path the constraint loader can open (it
-    ships inside the package, so an installed copy has it too)."""
-    return resources.as_file(resources.files(__package__).joinpath("reference_constraints.py"))
+REFERENCE_CONSTRAINTS = _FILES.reference_constraints
+reference_constraints_path = _FILES.reference_constraints_path
 
 
 def in_front() -> list[tuple[str, str]]:
