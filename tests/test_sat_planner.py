@@ -283,3 +283,22 @@ def test_deadline_is_kept_inside_one_hard_solver_call(solver):
     start = time.monotonic()
     assert backend.solve([], start + 0.5) is None
     assert time.monotonic() - start < 2.0
+
+
+def test_the_deadline_holds_while_the_encoding_is_built():
+    """The ∃-step order of a large task (COAST's Shelf rewrite, 10.8k actions) took 306 s to
+    build with no deadline check, so coast+z3 ran minutes past its limit; the encoding now
+    stops at the deadline, and the half-built session is not kept."""
+    import time
+
+    from coast_z3.domains import classical
+    from coast_z3.pddl import ground, parse_domain, parse_problem
+    from coast_z3.planners.base import PlanStatus
+    from coast_z3.planners.sat.planner import SatPlanner
+
+    domain = parse_domain(classical.domain_text("blocksworld"))
+    task = ground(domain, parse_problem(classical.blocksworld(6, 0), domain))
+    planner = SatPlanner("pysat")
+    late = planner.solve(task, deadline=time.monotonic() - 1.0)
+    assert late.status is PlanStatus.TIMEOUT and "encoding" in late.reason
+    assert planner.solve(task).status is PlanStatus.SOLVED

@@ -30,6 +30,7 @@ facts that no basic fact influences are constants, computed once.
 
 from __future__ import annotations
 
+import time
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -64,7 +65,18 @@ class Vars:
         return list(range(start, start + n))
 
 
-def _sccs(nodes: Sequence[int], edges: dict[int, set[int]]) -> list[list[int]]:
+class EncodingTimeout(TimeoutError):
+    """The deadline came while the encoding was being built (its ∃-step order on a large
+    task: COAST's timestep rewrite of Shelf, 10.8k actions, took 306 s)."""
+
+
+def _check(deadline: float | None) -> None:
+    if deadline is not None and time.monotonic() > deadline:
+        raise EncodingTimeout("time limit reached while building the SAT encoding")
+
+
+def _sccs(nodes: Sequence[int], edges: dict[int, set[int]],
+          deadline: float | None = None) -> list[list[int]]:
     """Tarjan's strongly connected components, iterative; returned in reverse topological order
     (a component comes before every component that has an edge into it)."""
     index: dict[int, int] = {}
@@ -76,6 +88,7 @@ def _sccs(nodes: Sequence[int], edges: dict[int, set[int]]) -> list[list[int]]:
     for root in nodes:
         if root in index:
             continue
+        _check(deadline)
         work = [(root, iter(edges.get(root, ())))]
         index[root] = low[root] = counter
         counter += 1
@@ -121,11 +134,13 @@ class Encoding:
     pair_factor = 2
 
     def __init__(self, task: GroundTask, semantics: str = "exists",
-                 mutexes: Iterable[Sequence[int]] = (), symmetry: bool = True) -> None:
+                 mutexes: Iterable[Sequence[int]] = (), symmetry: bool = True,
+                 deadline: float | None = None) -> None:
         if semantics not in ("seq", "exists"):
             raise ValueError(f"unknown encoding {semantics!r}; use 'seq' or 'exists'")
         self.task = task
         self.semantics = semantics
+        self.deadline = deadline  # for building it: EncodingTimeout when it comes first
         self.vars = Vars()
         self.steps: list[StepVariables] = []
         self.mutexes = [tuple(group) for group in mutexes if len(group) > 1]
@@ -404,6 +419,7 @@ class Encoding:
             falsifiers = sorted({a for a, _ in changers})
             conditions.append((falsifiers, needs_false.get(f, [])))
         for falsifiers, readers in conditions:
+            _check(self.deadline)
             for a in falsifiers:
                 edges[a].update(b for b in readers if b != a)
         pre_pos = [set(task.actions[a].pre_pos) for a in range(n)]
@@ -434,7 +450,7 @@ class Encoding:
         # first, which is the execution order we need (b must run before a).
         order: list[int] = []
         component_of: dict[int, int] = {}
-        for ci, component in enumerate(_sccs(list(range(n)), edges)):
+        for ci, component in enumerate(_sccs(list(range(n)), edges, self.deadline)):
             component.sort()
             for a in component:
                 component_of[a] = ci
@@ -452,6 +468,7 @@ class Encoding:
             for fs, rs in by_component.values():
                 if not fs or not rs:
                     continue
+                _check(self.deadline)
                 members = sorted(fs | rs, key=position.__getitem__)
                 local = [(a, b) for a in fs for b in rs
                          if a != b and position[a] < position[b]]

@@ -32,7 +32,7 @@ from ...pddl.invariants import mutex_groups
 from ...pddl.task import GroundTask
 from ..base import PlanResult, PlanStatus
 from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
-from .encoding import Encoding
+from .encoding import Encoding, EncodingTimeout
 from .postprocess import PlanChecker, eliminate_actions
 from .solvers import SOLVERS
 
@@ -94,12 +94,14 @@ class SatSession:
     """One ground task encoded on one persistent solver, with constraints that come and go."""
 
     def __init__(self, task: GroundTask, solver: str = "z3", encoding: str = "exists",
-                 mutexes: bool = True, context=None, symmetry: bool = True) -> None:
+                 mutexes: bool = True, context=None, symmetry: bool = True,
+                 deadline: float | None = None) -> None:
         self.task = task
         t0 = time.perf_counter()
         self.groups = mutex_groups(task) if mutexes else ()
         self.invariant_time_s = time.perf_counter() - t0
-        self.encoding = Encoding(task, encoding, self.groups, symmetry=symmetry)
+        self.encoding = Encoding(task, encoding, self.groups, symmetry=symmetry,
+                                 deadline=deadline)
         self.solver = (SOLVERS[solver](context=context) if context is not None
                        else SOLVERS[solver]())
         self.solver_name = solver
@@ -224,9 +226,15 @@ class SatSession:
         self.solver.add_expr(z3.Or(z3.Not(self.solver.boolean(track)), expr))
 
     # ------------------------------------------------------------------ horizon
-    def extend_to(self, horizon: int) -> None:
+    def extend_to(self, horizon: int, deadline: float | None = None) -> bool:
+        """Encode the steps up to ``horizon``; False when ``deadline`` came first (a large
+        task's steps take seconds each to encode: COAST's Shelf rewrite, 10k actions, ran
+        past its limit by minutes encoding before its first solver call)."""
         t0 = time.perf_counter()
         while self.encoding.horizon < horizon:
+            if deadline is not None and time.monotonic() > deadline:
+                self.encode_s += time.perf_counter() - t0
+                return False
             clauses = self.encoding.extend()
             t = self.encoding.horizon - 1
             for act in self.active.values():
@@ -238,6 +246,7 @@ class SatSession:
                 if act.emitter is None:
                     self._callback(act.constraint, act.track, t)  # type: ignore[arg-type]
         self.encode_s += time.perf_counter() - t0
+        return True
 
     def goal(self, horizon: int) -> int:
         g = self._goals.get(horizon)
@@ -279,7 +288,8 @@ class SatSession:
         breaks a lazy constraint emits that constraint and asks again (at most once per
         lazy constraint), so True means a plan that keeps them all."""
         self.solved = True
-        self.extend_to(horizon)
+        if not self.extend_to(horizon, deadline):
+            return None
         goal = self.goal(horizon)
         while True:
             tracks = [act.track for act in self.active.values() if act.emitted]
@@ -425,16 +435,20 @@ class SatPlanner:
         if schedule != "interleaved":
             list(horizons(schedule, 1))  # validate the schedule name now, not mid-search
 
-    def session_for(self, task: GroundTask) -> tuple[SatSession, bool]:
-        """The live session of ``task`` (kept from the last call) or a new one."""
+    def session_for(self, task: GroundTask, deadline: float | None = None
+                    ) -> tuple[SatSession, bool]:
+        """The live session of ``task`` (kept from the last call) or a new one, built by
+        ``deadline`` (:class:`EncodingTimeout` otherwise)."""
         if self.session is not None and self.session.task is task:
             return self.session, True
         if self.solver_name == "z3" and self._context is None:
             import z3
 
             self._context = z3.Context()  # shared by this planner's sessions, one per task
+        self.session = None  # a session cut short by the deadline is not kept
         self.session = SatSession(task, self.solver_name, self.encoding, self.use_mutexes,
-                                  context=self._context, symmetry=self.symmetry)
+                                  context=self._context, symmetry=self.symmetry,
+                                  deadline=deadline)
         return self.session, False
 
     def solve(self, task: GroundTask, constraints: ConstraintSet | None = None, *,
@@ -443,7 +457,11 @@ class SatPlanner:
         if constraints is not None and not isinstance(constraints, ConstraintSet):
             raise TypeError("constraints must be a ConstraintSet (see coast_z3.constraints)")
         start = time.perf_counter()
-        session, reused = self.session_for(task)
+        try:
+            session, reused = self.session_for(task, deadline)
+        except EncodingTimeout as timeout:
+            return PlanResult(PlanStatus.TIMEOUT, reason=str(timeout),
+                              stats={"encoding": self.encoding, "solver": self.solver_name})
         encode_before, calls = session.encode_s, 0
         added, removed = session.sync(constraints)
         stats: dict[str, Any] = {"encoding": self.encoding, "solver": self.solver_name,
