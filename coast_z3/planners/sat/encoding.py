@@ -84,7 +84,7 @@ def _sccs(nodes: Sequence[int], edges: dict[int, set[int]],
     on_stack: set[int] = set()
     stack: list[int] = []
     result: list[list[int]] = []
-    counter = 0
+    counter = steps = 0
     for root in nodes:
         if root in index:
             continue
@@ -95,6 +95,9 @@ def _sccs(nodes: Sequence[int], edges: dict[int, set[int]],
         stack.append(root)
         on_stack.add(root)
         while work:
+            steps += 1
+            if not steps % 64:  # one component can hold every action, each with 10k edges
+                _check(deadline)
             node, children = work[-1]
             advanced = False
             for child in children:
@@ -419,8 +422,8 @@ class Encoding:
             falsifiers = sorted({a for a, _ in changers})
             conditions.append((falsifiers, needs_false.get(f, [])))
         for falsifiers, readers in conditions:
-            _check(self.deadline)
-            for a in falsifiers:
+            for a in falsifiers:  # a clock fact: every action reads and deletes it (10k x 10k)
+                _check(self.deadline)
                 edges[a].update(b for b in readers if b != a)
         pre_pos = [set(task.actions[a].pre_pos) for a in range(n)]
         pre_neg = [set(task.actions[a].pre_neg) for a in range(n)]
