@@ -240,6 +240,21 @@ class IncreaseCost:
 
 Effect = Add | Delete | When | ForAllEffect | AndEffect | IncreaseCost
 
+
+def effect_atoms(effect: Effect, bound: frozenset[str] = frozenset()
+                 ) -> list[tuple[Atom, frozenset[str]]]:
+    """The atoms ``effect`` adds or deletes (inside conditional and universal effects), each
+    with the variables a ``forall`` binds around it: those can be any object."""
+    if isinstance(effect, (Add, Delete)):
+        return [(effect.atom, bound)]
+    if isinstance(effect, When):
+        return effect_atoms(effect.effect, bound)
+    if isinstance(effect, ForAllEffect):
+        return effect_atoms(effect.effect, bound | {v.name for v in effect.variables})
+    if isinstance(effect, AndEffect):
+        return [pair for e in effect.effects for pair in effect_atoms(e, bound)]
+    return []  # a cost increase changes no fact
+
 # --------------------------------------------------------------------------- domain and problem
 
 

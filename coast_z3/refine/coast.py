@@ -54,14 +54,13 @@ from ..pddl.model import (
     Effect,
     Equal,
     Exists,
-    ForAllEffect,
-    IncreaseCost,
     Not,
     Or,
     Predicate,
     Problem,
     TypedName,
     When,
+    effect_atoms,
 )
 
 LOG, FAIL = "coast-log-", "coast-fail-"
@@ -328,28 +327,12 @@ def _rewrite_flags(domain: Domain, problem: Problem, blocks: list[Block],
     return move_to_constants(new_domain, replace(problem, init=tuple(init)), named)
 
 
-def _effect_atoms(effect: Effect, bound: frozenset[str] = frozenset()
-                  ) -> list[tuple[Atom, frozenset[str]]]:
-    """The atoms ``effect`` adds or deletes, each with the variables bound inside it (a
-    ``forall``'s): those can be any object."""
-    if isinstance(effect, (Add, Delete)):
-        return [(effect.atom, bound)]
-    if isinstance(effect, When):
-        return _effect_atoms(effect.effect, bound)
-    if isinstance(effect, ForAllEffect):
-        return _effect_atoms(effect.effect, bound | {v.name for v in effect.variables})
-    if isinstance(effect, AndEffect):
-        return [pair for e in effect.effects for pair in _effect_atoms(e, bound)]
-    assert isinstance(effect, IncreaseCost)
-    return []
-
-
 def _touch_condition(action: Action, relevance: Relevance) -> Condition | bool:
     """When an instance of ``action`` can touch a failure of that ``relevance``: it adds or
     deletes a fact over one of its predicates or mentioning one of its objects. ``True``
     (always), ``False`` (never) or a disjunction of parameter equalities."""
     equalities: dict[tuple[str, str], Equal] = {}
-    for atom, bound in _effect_atoms(action.effect):
+    for atom, bound in effect_atoms(action.effect):
         if atom.predicate in relevance.predicates:
             return True
         for arg in atom.args:
@@ -370,7 +353,7 @@ def _touches(domain: Domain, step: Step, relevance: Relevance) -> bool:
     """Whether the plan step ``step`` can touch a failure of that ``relevance``."""
     action = _schema(domain, step[0])
     binding = dict(zip((p.name for p in action.parameters), step[1]))
-    for atom, bound in _effect_atoms(action.effect):
+    for atom, bound in effect_atoms(action.effect):
         if atom.predicate in relevance.predicates:
             return True
         for arg in atom.args:

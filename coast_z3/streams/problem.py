@@ -24,6 +24,7 @@ from ..pddl.model import (
     Or,
     Problem,
     TypedName,
+    effect_atoms,
 )
 from ..pddl.parser import parse_domain
 from .language import PDDLProblem
@@ -168,19 +169,6 @@ def externalize_predicates(domain: Domain, streams: StreamPDDL, stream_map: dict
 EXOGENOUS = "exo-"
 
 
-def _effect_predicates(effect) -> set[str]:
-    """The predicates an effect adds or deletes (inside conditional and universal ones)."""
-    from ..pddl.model import Add, AndEffect, Delete, ForAllEffect, When
-
-    if isinstance(effect, (Add, Delete)):
-        return {effect.atom.predicate}
-    if isinstance(effect, (When, ForAllEffect)):
-        return _effect_predicates(effect.effect)
-    if isinstance(effect, AndEffect):
-        return set().union(*(_effect_predicates(e) for e in effect.effects))
-    return set()
-
-
 def exogenous_axioms(domain: Domain, streams: StreamPDDL, init: Sequence[Atom] = ()
                      ) -> tuple[Domain, StreamPDDL]:
     """Streams whose ``:domain`` reads a fluent, as PDDLStream's exogenous axioms.
@@ -197,8 +185,7 @@ def exogenous_axioms(domain: Domain, streams: StreamPDDL, init: Sequence[Atom] =
 
     from ..pddl.model import And, Axiom, Predicate
 
-    fluent = set().union(*(_effect_predicates(a.effect) for a in domain.actions)) \
-        if domain.actions else set()
+    fluent = {atom.predicate for a in domain.actions for atom, _ in effect_atoms(a.effect)}
     derived = {x.name for x in domain.axioms}
     readers = [s for s in streams.streams if any(a.predicate in fluent for a in s.domain)]
     if not readers:
