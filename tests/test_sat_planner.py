@@ -217,9 +217,11 @@ def _random_state(task, rng, steps):
     return state
 
 
-@pytest.mark.parametrize("pair_factor", [0, 10**9], ids=["chains", "pairs"])
+@pytest.mark.parametrize("pair_factor,solitary_above", [(0, 10**9), (10**9, 10**9), (2, 0)],
+                         ids=["chains", "pairs", "solitary"])
 @pytest.mark.parametrize("case", sorted(SMALL_CASES))
-def test_every_exists_step_is_executable_in_its_order(case, pair_factor, monkeypatch):
+def test_every_exists_step_is_executable_in_its_order(case, pair_factor, solitary_above,
+                                                      monkeypatch):
     """Enumerate the one-step models from random reachable states: each set of parallel
     actions, run one by one in the encoding's order, is applicable and reaches the model's
     successor state."""
@@ -230,6 +232,7 @@ def test_every_exists_step_is_executable_in_its_order(case, pair_factor, monkeyp
     from coast_z3.pddl.invariants import mutex_groups
 
     monkeypatch.setattr(Encoding, "pair_factor", pair_factor)
+    monkeypatch.setattr(Encoding, "solitary_above", solitary_above)
     domain, problem = load_case(case, seed=2)
     task = ground(domain, problem)
     rng = random.Random(case)
@@ -262,6 +265,55 @@ def test_every_exists_step_is_executable_in_its_order(case, pair_factor, monkeyp
                 solver.add_clause([-v for v in actions if v in model] +
                                   [v for v in actions if v not in model])
     assert multi_action_steps > 0 or case.startswith("blocksworld")  # one hand: sequential
+
+
+def _one_step_models(task, state, mutexes):
+    """Every set of actions one ∃-step may take from ``state`` (enumerated with CaDiCaL)."""
+    from pysat.solvers import Solver
+
+    encoding = Encoding(task, "exists", mutexes)
+    facts0 = encoding.initial()
+    basic0 = {encoding.steps[0].facts[f] for f in encoding.basic}
+    clauses = [c for c in facts0 if not (len(c) == 1 and abs(c[0]) in basic0)]
+    clauses += [[encoding.steps[0].facts[f] if f in state else -encoding.steps[0].facts[f]]
+                for f in encoding.basic]
+    clauses += encoding.extend()
+    actions = encoding.steps[0].actions
+    found = set()
+    with Solver(name="cadical195", bootstrap_with=clauses) as solver:
+        while solver.solve():
+            model = {lit for lit in solver.get_model() if lit > 0}
+            found.add(frozenset(a for a, v in enumerate(actions) if v in model))
+            solver.add_clause([-v for v in actions if v in model] +
+                              [v for v in actions if v not in model])
+    return found, encoding
+
+
+@pytest.mark.parametrize("case", ["blocksworld-4", "gripper-2"])
+def test_the_solitary_shortcut_allows_exactly_the_steps_the_full_analysis_allows(
+        case, monkeypatch):
+    """On big tasks (COAST's timestep rewrite) the ∃-step analysis leaves out the actions
+    that always run alone and keeps them alone by one linear constraint; the steps it admits
+    must be exactly those of the full interference analysis, no fewer (no plan lost) and no
+    more. blocksworld: every action solitary (the hand); gripper: none is."""
+    import random
+
+    from coast_z3.pddl.invariants import mutex_groups
+
+    domain, problem = load_case(case, seed=2)
+    task = ground(domain, problem)
+    mutexes = mutex_groups(task)
+    rng = random.Random(case)
+    for trial in range(3):
+        state = _random_state(task, rng, trial * 2)
+        monkeypatch.setattr(Encoding, "solitary_above", 10**9)
+        full, _ = _one_step_models(task, state, mutexes)
+        monkeypatch.setattr(Encoding, "solitary_above", 0)
+        short, encoding = _one_step_models(task, state, mutexes)
+        assert short == full and len(full) > 1
+        if case.startswith("blocksworld"):
+            assert len(encoding._alone) == len(task.actions)
+            assert all(len(step) <= 1 for step in short)
 
 
 @pytest.mark.parametrize("solver", SOLVERS)

@@ -135,6 +135,12 @@ class Encoding:
     #: ∃-step interference uses pair clauses while there are at most this many per member of
     #: the chain it would otherwise build (tests set it to 0 or a huge value to force one kind)
     pair_factor = 2
+    #: above this many (falsifier, reader) pairs the ∃-step analysis leaves out the actions
+    #: that always run alone (see _solitary) and keeps them alone with one linear constraint
+    #: per step: COAST's timestep rewrite has a clock fact every action reads and deletes,
+    #: 10.8k x 10.8k pairs on the Shelf, 40 s of set updates for a result known in advance.
+    #: Below it the exact analysis stays, on which the planner table was tuned (tests set 0)
+    solitary_above = 200_000
 
     def __init__(self, task: GroundTask, semantics: str = "exists",
                  mutexes: Iterable[Sequence[int]] = (), symmetry: bool = True,
@@ -149,6 +155,8 @@ class Encoding:
         self.mutexes = [tuple(group) for group in mutexes if len(group) > 1]
         self._analyse_axioms()
         self._analyse_effects()
+        #: actions kept alone in their step by one "solitary" constraint (∃-step, big tasks)
+        self._alone: list[int] = []
         if semantics == "exists":
             self._order, self._exclusions, self._chains = self._exists_step_order()
         else:
@@ -421,6 +429,12 @@ class Encoding:
         for f, changers in self.adders.items():
             falsifiers = sorted({a for a, _ in changers})
             conditions.append((falsifiers, needs_false.get(f, [])))
+        if sum(len(fs) * len(rs) for fs, rs in conditions) > self.solitary_above:
+            solitary = self._solitary()
+            self._alone = [a for a in range(n) if solitary[a]]
+            if self._alone:  # they interfere with no one: the constraint keeps them alone
+                conditions = [([a for a in fs if not solitary[a]],
+                               [b for b in rs if not solitary[b]]) for fs, rs in conditions]
         for falsifiers, readers in conditions:
             for a in falsifiers:  # a clock fact: every action reads and deletes it (10k x 10k)
                 _check(self.deadline)
@@ -482,6 +496,7 @@ class Encoding:
                 else:
                     chains.append([(x, x in fs, x in rs) for x in members])
         self._edges, self._component_of, self.exclusive = edges, component_of, exclusive
+        self._alone_set = frozenset(self._alone)
         self._position = position
         return order, sorted(pairs), chains
 
@@ -638,6 +653,8 @@ class Encoding:
         if self.semantics == "seq":
             clauses.extend(at_most_one(actions, self.vars))
         else:
+            if self._alone:
+                self._alone_clauses(actions, clauses)
             for a, b in self._exclusions:
                 clauses.append([-actions[a], -actions[b]])
             for chain in self._chains:
@@ -661,6 +678,17 @@ class Encoding:
             clauses.extend(at_most_one(lits, self.vars))
         return clauses
 
+    def _alone_clauses(self, actions: Sequence[int], clauses: list[Clause]) -> None:
+        """At most one solitary action per step, and none beside any other action: linear
+        (a ladder and one literal "a solitary action runs") instead of pairs."""
+        alone = [actions[a] for a in self._alone]
+        clauses.extend(at_most_one(alone, self.vars))
+        if len(alone) < len(actions):
+            busy = self.vars.new()
+            clauses.extend([-x, busy] for x in alone)
+            solitary = set(alone)
+            clauses.extend([-busy, -x] for x in actions if x not in solitary)
+
     def goal(self, t: int) -> tuple[int, list[Clause]]:
         """A literal that, assumed true, demands the goal at step ``t``, and its clauses."""
         g = self.vars.new()
@@ -674,6 +702,8 @@ class Encoding:
         disables the other after it ran, or their preconditions exclude each other."""
         if self.semantics != "exists":
             return a != b
+        if self._alone and a != b and (a in self._alone_set or b in self._alone_set):
+            return True
         if self._component_of[a] == self._component_of[b]:
             first, second = (a, b) if self._position[a] < self._position[b] else (b, a)
             if second in self._edges.get(first, ()):  # the earlier would disable the later
