@@ -607,6 +607,7 @@ def bench_config(args: argparse.Namespace):
                        feedback_size=args.feedback_size,
                        time_limit=args.time_limit or 600.0, max_failures=args.max_failures,
                        vlm=vlm, plugins=tuple(args.plugin), retry_errors=args.retry_errors,
+                       execute=args.execute,
                        preset=args.preset)
 
 
@@ -901,6 +902,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "K=1, viz-coast")
     p.add_argument("--retry-errors", action="store_true",
                    help="run the rows with status error again (they are removed first)")
+    p.add_argument("--execute", action="store_true",
+                   help="replay every solved plan with physics (simulated domains); the row's "
+                        "execution says whether it did what it planned")
     g = p.add_argument_group("VLM")
     g.add_argument("--provider", default=None,
                    help="anthropic, openai (any OpenAI-compatible server), scripted, replay")

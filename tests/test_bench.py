@@ -358,3 +358,55 @@ def test_sigterm_stops_the_run_and_its_workers(tmp_path, plugin):
         time.sleep(0.05)
     else:
         pytest.fail(f"worker {worker} still runs after the bench was stopped")
+
+
+REPLAY_PLUGIN = textwrap.dedent('''
+    import dataclasses
+    from types import SimpleNamespace
+
+    from coast_z3.domains.registry import get_domain, register_domain
+
+
+    def replay(index, plan, gif):
+        if index == 5:
+            raise RuntimeError("the replay broke on purpose")
+        names = [action.name for action in plan]
+        return SimpleNamespace(ok=index == 0, reason=f"replayed {len(names)} action(s)")
+
+
+    register_domain("toy-replay", lambda: dataclasses.replace(
+        get_domain("toy"), name="toy-replay", execute=replay), replace=True)
+''')
+
+
+def test_bench_execute_replays_each_solved_plan_and_records_it(tmp_path, capsys):
+    """``bench --execute``: every solved plan of a domain with physics is replayed after
+    the solve, its verdict in the row (``execution``), in the summary (executed ok) and in
+    the progress line; a replay that raises is a failed execution, not an error row."""
+    from coast_z3.domains import registry
+
+    plugin = tmp_path / "replay_plugin.py"
+    plugin.write_text(REPLAY_PLUGIN, encoding="utf-8")
+    run = tmp_path / "run"
+    try:
+        payload = _bench("--domains", "toy-replay", "--methods", "viz-coast",
+                         "--constraints-from", "reference", "--problems", "0,1,5",
+                         "--out", str(run), "--workers", "0", "--time-limit", "30",
+                         "--execute", capsys=capsys, plugin=str(plugin))
+    finally:
+        registry._FACTORIES.pop("toy-replay", None)
+    rows = {r["problem"]: r for r in _rows(run)}
+    assert all(r["status"] == "solved" for r in rows.values())
+    assert rows[0]["execution"]["ok"] is True
+    assert rows[0]["execution"]["reason"] == f"replayed {rows[0]['plan_length']} action(s)"
+    assert rows[1]["execution"]["ok"] is False
+    assert rows[5]["execution"]["ok"] is False and "broke on purpose" in (
+        rows[5]["execution"]["traceback"])
+    (summary,) = payload["summary"]
+    assert summary["executed"] == 3 and summary["executed_ok"] == 1
+    # without --execute no replay runs and rows say nothing about one
+    run2 = tmp_path / "run2"
+    assert main(["bench", "--domains", "toy", "--methods", "viz-coast", "--constraints-from",
+                 "reference", "--problems", "0", "--out", str(run2), "--workers", "0",
+                 "--json"]) == 0
+    assert "execution" not in _rows(run2)[0]

@@ -16,7 +16,9 @@ def _row_line(row: dict[str, Any]) -> str:
     return (f"{row['label']} {row['domain']}/{row['problem']} seed {row['seed']}: "
             f"{row['status']}, {row['refinement_failures']} refinement failure(s), "
             f"planning {row['task_planning_time_s']:.2f} s, total {row['wall_time_s']:.1f} s"
-            + (f" ({row['reason']})" if row["status"] == "error" else ""))
+            + (f" ({row['reason']})" if row["status"] == "error" else "")
+            + (f"; executed {'ok' if row['execution']['ok'] else 'FAILED'}"
+               if "execution" in row else ""))
 
 
 class LineDisplay:

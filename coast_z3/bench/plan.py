@@ -76,6 +76,8 @@ class BenchConfig:
     vlm: VLMOptions | None = None
     plugins: tuple[str, ...] = ()
     retry_errors: bool = False
+    #: replay every solved plan with physics (simulated domains): the row's ``execution``
+    execute: bool = False
     #: the robustness preset's shape: each seed is a trial over ``problems`` in order
     preset: str | None = None
 
@@ -105,6 +107,8 @@ class WorkUnit:
     run_dir: str | None = None  # transcripts and constraint versions of VLM chains
     #: a resumed chain starts from the constraints its last finished problem used
     carried_text: str | None = None
+    #: replay each solved plan with physics and record ``execution`` in its row
+    execute: bool = False
 
     def keys(self) -> list[tuple[Any, ...]]:
         return [(self.label, self.domain, p.index, self.seed, self.model)
@@ -207,7 +211,8 @@ def plan_units(config: BenchConfig, done: Iterable[tuple[Any, ...]] = (),
             base = WorkUnit(label, name, source, domain_name, 0, (), spec.planner or
                             config.planner, config.time_limit, config.max_failures, feedback,
                             unit_model, config.vlm if uses_vlm else None, text, config.plugins,
-                            str(Path(config.out).resolve() / "vlm") if uses_vlm else None)
+                            str(Path(config.out).resolve() / "vlm") if uses_vlm else None,
+                            execute=config.execute)
             for seed in config.seeds:
                 todo = tuple(p for p in problems
                              if (label, domain_name, p.index, seed, unit_model) not in done)

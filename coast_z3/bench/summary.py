@@ -25,6 +25,9 @@ class Summary:
     mean_planning_s: float | None  # task planning, over solved problems
     mean_total_s: float | None
     mean_prompting_s: float | None  # over every problem (a VLM's time is spent either way)
+    #: solved plans replayed with physics (``bench --execute``) and how many did as planned
+    executed: int = 0
+    executed_ok: int = 0
 
     @property
     def success_rate(self) -> float:
@@ -63,7 +66,9 @@ def summarise(rows: Iterable[dict[str, Any]]) -> list[Summary]:
             _mean([r["refinement_failures"] for r in solved]),
             _mean([r["task_planning_time_s"] for r in solved]),
             _mean([r["total_time_s"] for r in solved]),
-            _mean([r.get("prompting_time_s", 0.0) for r in group])))
+            _mean([r.get("prompting_time_s", 0.0) for r in group]),
+            sum("execution" in r for r in solved),
+            sum(bool(r.get("execution", {}).get("ok")) for r in solved)))
     return sorted(out, key=lambda s: (s.domain, s.label))
 
 
@@ -75,11 +80,12 @@ def table_rows(summaries: Sequence[Summary]) -> list[list[str]]:
     """The summary as strings, one list per method: the columns of :data:`HEADER`."""
     return [[s.domain, s.label, f"{s.solved}/{s.runs}", f"{100 * s.success_rate:.0f}%",
              _cell(s.mean_failures, 1), _cell(s.mean_planning_s), _cell(s.mean_total_s),
-             str(s.errors), str(s.timeouts)] for s in summaries]
+             str(s.errors), str(s.timeouts),
+             f"{s.executed_ok}/{s.executed}" if s.executed else "-"] for s in summaries]
 
 
 HEADER = ["domain", "method", "solved", "success", "ref. failures*", "planning s*",
-          "total s*", "errors", "timeouts"]
+          "total s*", "errors", "timeouts", "executed ok"]
 
 
 def markdown_table(summaries: Sequence[Summary]) -> str:

@@ -136,7 +136,24 @@ def _run_problem(unit: WorkUnit, spec: Any, request: RunRequest, problem: Proble
                 "coast_encoding"):
         if key in stats:
             row[key] = stats[key]
+    if unit.execute and solved and request.domain.execute is not None:
+        row["execution"] = _execute(request, solution.plan)
     return row
+
+
+def _execute(request: RunRequest, plan: Any) -> dict[str, Any]:
+    """Replay ``plan`` with physics: ``{ok, reason, time_s}``, outside every measured time
+    (a replay that raises is a failed execution with its traceback, not an error row: the
+    plan was found, and what went wrong is the replay's)."""
+    began = time.perf_counter()
+    try:
+        run = request.domain.execute(request.index, plan, None)  # type: ignore[misc]
+        result: dict[str, Any] = {"ok": bool(run.ok), "reason": run.reason}
+    except Exception:
+        result = {"ok": False, "reason": "the replay raised",
+                  "traceback": traceback.format_exc()}
+    result["time_s"] = round(time.perf_counter() - began, 3)
+    return result
 
 
 def base_row(unit: WorkUnit, problem: Problem, started: str | None = None
