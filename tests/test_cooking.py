@@ -17,7 +17,7 @@ from coast_z3.errors import SimError
 from coast_z3.sim.fixtures import add_lid, add_table
 from coast_z3.sim.geometry import Pose
 from coast_z3.sim.samplers import Region, box_grasps, sample_placements
-from coast_z3.sim.settle import unsettled
+from coast_z3.sim.stability import check_stability
 from coast_z3.sim.world import World
 from coast_z3.streams.problem import load, named_problem
 
@@ -103,17 +103,22 @@ def test_lid_grasped_by_its_knob_and_placed_by_its_bottom():
         assert pose is not None and pose.position[2] == pytest.approx(0.002)  # disc on top
 
 
-def test_settle_check_sees_what_falls_when_its_support_goes():
+def test_physics_check_sees_what_falls_when_its_support_goes():
     with World() as world:
         add_table(world)
         add_lid(world, "lid", position=(0.5, 0.0, 0.0))
         world.add_box("cube", (0.04, 0.04, 0.04), (0.55, 0.0, 0.031))
         world.add_box("other", (0.04, 0.04, 0.04), (0.2, 0.0, 0.021))
         before = world.pose("cube")
-        assert unsettled(world) == {}
-        dropped = unsettled(world, removed=["lid"])
-        assert set(dropped) == {"cube"} and dropped["cube"] > 0.005
+        assert check_stability(world, duration=0.25).stable
+        dropped = check_stability(world, removed=["lid"], duration=0.25)
+        assert dropped.fell == ("cube",) and dropped.moved["cube"] > 0.005
+        assert "cube fell" in dropped.reason
         assert world.pose("cube") == before  # the world is put back
+        world.add_robot("arm", Pose((0.0, -0.6, 0.0)))
+        world.attach("lid", "arm")  # what a hand holds rests on nothing: it is taken away
+        assert check_stability(world, duration=0.25).fell == ("cube",)
+        assert check_stability(world, ["other"], duration=0.25).stable
 
 
 def test_what_another_arm_holds_is_carried_in_its_hand(kitchen):

@@ -67,6 +67,18 @@ def test_stability_sees_an_overhanging_block_fall_and_a_lid_on_a_tall_stack_tip(
         check_stability(world, ["nothing"])
 
 
+def test_stability_holds_the_bodies_not_checked_where_they_are():
+    """A block on a slab floating in the air stays when only the block is checked (the slab
+    is held in place: the question is about the block) and falls with it when both are."""
+    world = _box_world()
+    world.add_box("shelf", (0.2, 0.2, 0.02), (0.5, 0.5, 0.3))
+    world.add_box("block", (0.06, 0.08, 0.04), (0.5, 0.5, 0.331))
+    assert check_stability(world, ["block"]).stable
+    report = check_stability(world, ["block", "shelf"])
+    assert report.fell == ("block", "shelf") and report.moved["shelf"] > 0.05
+    assert world.pose("shelf").position[2] == pytest.approx(0.3)  # put back
+
+
 def test_packed_placements_fill_a_row_flush_and_then_run_out():
     world = _box_world()
     region = inside(world, "box")

@@ -13,8 +13,8 @@ symbolic fact:
   way of the hand going in; a surface beyond the arm's reach has no solution), then plan the
   arm's motions from home and back (RRT-Connect);
 - ``plan-pick`` also lets the physics run for a quarter of a second with the picked body
-  taken away (:func:`coast_z3.sim.settle.unsettled`): what rested on it falls, and a pick
-  that drops something fails.
+  taken away (:func:`coast_z3.sim.stability.check_stability` with ``removed``): what rested
+  on it falls, and a pick that drops something fails.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 
 from ...sim.geometry import Pose, multiply
 from ...sim.samplers import Grasp, Region, box_grasps, sample_placements
-from ...sim.settle import unsettled
+from ...sim.stability import check_stability
 from ...sim.streams import Conf, MotionStreams, Trajectory
 from ...sim.world import World
 from ...streams.generator import from_gen_fn
@@ -58,7 +58,7 @@ FINGER_ROOM = {"ingredient": 0.025}
 #: the fingers close 1.5 cm below a cube's top (0.5 cm above an ingredient's centre): at its
 #: centre the fingertips came within the collision margin of the plate under it
 GRASP_DEPTH = 0.015
-SETTLE_STEPS = 60  # physics steps of the lifting check (240 are a simulated second)
+LIFT_CHECK_S = 0.25  # simulated seconds of the lifting check (60 physics steps)
 #: an ingredient on a plate or a lid stands on a ring around its centre (metres from it, the
 #: cube's centre): a plate (26 cm) holds three 4 cm cubes there with room for a finger, a lid
 #: (34 cm) keeps them off its knob. Sampled uniformly over the square inscribed in the disc,
@@ -185,8 +185,8 @@ class CookingStreams:
             with self.world.preserved():
                 self._state(fluents, skip=body, arm=arm)
                 self.world.set_pose(body, pose)
-                dropped = unsettled(self.world, removed=[body], steps=SETTLE_STEPS)
-            if dropped:
+                lifted = check_stability(self.world, removed=[body], duration=LIFT_CHECK_S)
+            if not lifted.stable:
                 yield None
                 continue
             yield self._plan(arm, body, grasp, pose, fluents, holding_in=False)
