@@ -78,57 +78,43 @@ def _toy() -> BundledDomain:
         problem_sizes=lambda i: toy.BENCHMARK[i][0])
 
 
-def _shelf() -> BundledDomain:
-    from . import shelf
-    from .shelf import execute, picture
+def _simulated(package: str, summary: str, size: Callable[[tuple], int]) -> BundledDomain:
+    """A PyBullet domain package (``shelf``, ``packing``, ``cooking``): its benchmark set, its
+    ``picture`` and ``execute`` modules, each called with the problem's entry (``entry(i)``:
+    the arguments that build problem ``i``); ``size(entry)`` is the part that varies."""
+    import importlib
 
-    def execute_plan(index: int, plan: Sequence, gif: str | None = None):
-        return execute.execute(*shelf.BENCHMARK[index], plan, gif)
+    module = importlib.import_module(f"{__package__}.{package}")
+    picture = importlib.import_module(f"{__package__}.{package}.picture")
+    execute = importlib.import_module(f"{__package__}.{package}.execute")
+    entry = module.entry
+
+    def execute_plan(index: int, plan: Sequence, gif: str | None = None) -> ExecutionResult:
+        return execute.execute(*entry(index), plan, gif)
 
     return BundledDomain(
+        package, summary, len(module.BENCHMARK), module.benchmark_problem,
+        lambda i: picture.render_png(*entry(i)), lambda i: picture.describe(*entry(i)),
+        module.GRASP_SPECIFICATION, module.REFERENCE_CONSTRAINTS, execute_plan,
+        lambda i: size(entry(i)))
+
+
+def _shelf() -> BundledDomain:
+    return _simulated(
         "shelf", "the paper's Shelf: a 4x3 grid of tiles in a shelf open on one side, the red "
-        "block to the middle tile (PyBullet, one Panda)",
-        len(shelf.BENCHMARK), shelf.benchmark_problem,
-        lambda i: picture.render_png(*shelf.BENCHMARK[i]),
-        lambda i: picture.describe(*shelf.BENCHMARK[i]),
-        shelf.GRASP_SPECIFICATION, shelf.REFERENCE_CONSTRAINTS, execute_plan,
-        lambda i: shelf.BENCHMARK[i][0])
+        "block to the middle tile (PyBullet, one Panda)", lambda entry: entry[0])
 
 
 def _packing() -> BundledDomain:
-    from . import packing
-    from .packing import execute, picture
-
-    def execute_plan(index: int, plan: Sequence, gif: str | None = None):
-        return execute.execute(*packing.BENCHMARK[index], plan, gif)
-
-    return BundledDomain(
+    return _simulated(
         "packing", "the paper's Packing: slabs, big and small blocks into a box, then its "
-        "lid (PyBullet, one Panda)",
-        len(packing.BENCHMARK), packing.benchmark_problem,
-        lambda i: picture.render_png(*packing.BENCHMARK[i]),
-        lambda i: picture.describe(*packing.BENCHMARK[i]),
-        packing.GRASP_SPECIFICATION, packing.REFERENCE_CONSTRAINTS, execute_plan,
-        lambda i: len(packing.BENCHMARK[i][0]))
-
+        "lid (PyBullet, one Panda)", lambda entry: len(entry[0]))
 
 
 def _cooking() -> BundledDomain:
-    from . import cooking
-    from .cooking import execute, picture
-
-    def execute_plan(index: int, plan: Sequence, gif: str | None = None):
-        return execute.execute(*cooking.entry(index), plan, gif)
-
-    return BundledDomain(
+    return _simulated(
         "cooking", "the paper's Cooking: two arms fry, steam and serve ingredients on plates, "
-        "pots covered by lids (PyBullet, two Pandas)",
-        len(cooking.BENCHMARK), cooking.benchmark_problem,
-        lambda i: picture.render_png(*cooking.entry(i)),
-        lambda i: picture.describe(*cooking.entry(i)),
-        cooking.GRASP_SPECIFICATION, cooking.REFERENCE_CONSTRAINTS, execute_plan,
-        lambda i: cooking.entry(i)[0])
-
+        "pots covered by lids (PyBullet, two Pandas)", lambda entry: entry[0])
 
 
 _FACTORIES: dict[str, Callable[[], BundledDomain]] = {"toy": _toy, "shelf": _shelf,

@@ -6,11 +6,16 @@ the tool link to the body at their relative pose when the grasp closes (the fing
 they are, so they do not fight the constraint); a release removes it and lets the body
 settle under gravity. At the end :meth:`Executor.check` compares where bodies are with where
 the plan says they should be.
+
+:func:`replay` is the loop every pick-and-place domain runs a plan with: each action is an
+:class:`ArmMotion` (from home to the pre-grasp, the approach in, grasp or let go, the approach
+back out, home again), optionally recorded as a GIF; the domain maps its actions' arguments to
+those motions and judges the end state with its own goal check.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,8 +23,11 @@ import pybullet as pb
 
 from ..errors import SimError
 from .geometry import Pose, invert, multiply
+from .images import render_image, write_gif
 from .streams import Trajectory
-from .world import World
+from .world import Camera, World
+
+FRAME_EVERY = 150  # physics steps between GIF frames (240 steps are one simulated second)
 
 
 @dataclass
@@ -113,3 +121,80 @@ class Executor:
             return ExecutionReport(False, f"{len(off)} body(ies) not where planned; {worst} is "
                                           f"{off[worst]:.3f} m off", errors)
         return ExecutionReport(True, "every body where planned", errors)
+
+
+@dataclass(frozen=True, slots=True)
+class ArmMotion:
+    """One pick or place as :func:`replay` runs it: ``arm`` goes from home to the pre-grasp
+    (``to``), along ``approach`` to the grasp, grasps ``body`` (``pick``) or lets it go at
+    ``pose``, goes back along the approach and home again (``back`` is stored from home to
+    the pre-grasp, as the motion planner found it: it runs reversed)."""
+
+    pick: bool
+    arm: str
+    body: str
+    pose: Pose
+    to: Trajectory
+    approach: Trajectory
+    back: Trajectory
+
+
+@dataclass(frozen=True, slots=True)
+class Execution:
+    """What a physics replay of a plan reports: did it do what it says (``ok``), why not
+    (``reason``), and how many GIF frames it recorded."""
+
+    ok: bool
+    reason: str
+    frames: int = 0
+
+
+def replay(world: World, motions: Iterable[ArmMotion], expected: Mapping[str, Pose], *,
+           camera: Camera, gif: str | None = None, hold: Sequence[str] = (),
+           released: Callable[[ArmMotion], None] | None = None,
+           judge: Callable[[ExecutionReport], ExecutionReport] | None = None) -> Execution:
+    """Run ``motions`` in ``world`` with physics, then let it settle and check that every
+    body of ``expected`` is where the plan put it (a picked body leaves ``expected``, a
+    placed one enters it at its pose) and, if that holds, ``judge`` the end state (the
+    domain's goal: the report it returns is the verdict). ``hold`` names arms kept where they
+    are under position control while another moves (at the start and after each of their
+    motions); ``released(motion)`` is called right after each release, for what a domain
+    reads off the physics then. With ``gif`` a frame is taken at the start, every
+    :data:`FRAME_EVERY` physics steps and at the end, and written there. The caller closes
+    the world."""
+    frames: list = []
+
+    def record() -> None:
+        frames.append(render_image(world, camera))
+
+    executor = Executor(world, observer=record if gif else None,
+                        observe_every=FRAME_EVERY if gif else 0)
+    for arm in hold:
+        executor.hold(arm)
+    if gif:
+        record()
+    where = dict(expected)
+    for motion in motions:
+        executor.follow(motion.to)
+        executor.follow(motion.approach)
+        if motion.pick:
+            executor.grasp(motion.arm, motion.body)
+            where.pop(motion.body, None)
+        else:
+            executor.release(motion.body)
+            where[motion.body] = motion.pose
+            if released is not None:
+                released(motion)
+        executor.follow(motion.approach.reverse())
+        executor.follow(motion.back.reverse())
+        if motion.arm in hold:
+            executor.hold(motion.arm)
+    executor.settle()
+    if gif:
+        record()
+    report = executor.check(where)
+    if report.ok and judge is not None:
+        report = judge(report)
+    if gif:
+        write_gif(frames, gif)
+    return Execution(report.ok, report.reason, len(frames))

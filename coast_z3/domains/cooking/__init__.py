@@ -20,10 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import OptionError
 from ...sim.robot import PANDA_READY
 from ...sim.world import World
 from ...streams.language import PDDLProblem
 from ..packaged import domain_files
+from ..simulated import SimulatedProblem
 from .scene import (
     ARMS,
     FRYER,
@@ -72,7 +74,7 @@ def task(ingredients: int, seed: int) -> Task:
     through it; at most two steamed: what the steamer holds at once); not every ingredient
     may stay raw where it is."""
     if not MIN_INGREDIENTS <= ingredients <= MAX_INGREDIENTS:
-        raise ValueError(f"Cooking problems have {MIN_INGREDIENTS} to {MAX_INGREDIENTS} "
+        raise OptionError(f"Cooking problems have {MIN_INGREDIENTS} to {MAX_INGREDIENTS} "
                          f"ingredients, not {ingredients}")
     rng = np.random.default_rng([seed, ingredients, 15])
     names = INGREDIENT_COLOURS[:ingredients]
@@ -89,14 +91,11 @@ def task(ingredients: int, seed: int) -> Task:
 
 
 @dataclass(frozen=True, slots=True)
-class CookingProblem:
-    """One problem's world, its scene and its PDDLStream problem (the streams run in the
-    world, so it lives as long as the problem is used)."""
+class CookingProblem(SimulatedProblem[CookingScene]):
+    """One problem's world, its surfaces and its PDDLStream problem, and the task they were
+    built for."""
 
-    world: World
-    scene: CookingScene
     task: Task
-    pddl: PDDLProblem
 
 
 def build_world(ingredients: int, seed: int) -> tuple[World, CookingScene, Task]:
@@ -145,7 +144,7 @@ def problem(ingredients: int = 2, seed: int = 0, motion_time: float | None = Non
         arm: arm for arm in ARMS}
     pddl = PDDLProblem(DOMAIN_PDDL, constant_map, STREAM_PDDL, streams.stream_map(), init,
                        tuple(goal))
-    return CookingProblem(world, scene, chosen, pddl)
+    return CookingProblem(world, scene, pddl, chosen)
 
 
 #: The benchmark set: 30 problems sorted by size, (ingredients, seed): 2, 3, 4, 5
@@ -161,5 +160,5 @@ def benchmark_problem(index: int) -> PDDLProblem:
 
 def entry(index: int) -> tuple[int, int]:
     if not 0 <= index < len(BENCHMARK):
-        raise ValueError(f"the Cooking benchmark set has problems 0 to {len(BENCHMARK) - 1}")
+        raise OptionError(f"the Cooking benchmark set has problems 0 to {len(BENCHMARK) - 1}")
     return BENCHMARK[index]

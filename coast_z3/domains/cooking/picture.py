@@ -9,8 +9,7 @@ show; the two patches of table where a lid may go are drawn as white squares.
 
 from __future__ import annotations
 
-import io
-
+from ...sim.images import draw_label, png_bytes, render_image
 from ...sim.world import Camera, World
 from . import build_world
 from .scene import FRYER, LIDS, PLATES, POTS, STEAMER, TABLE_AREAS
@@ -33,13 +32,7 @@ def label(world: World, camera: Camera, image):
     spots.update({name: centre for name, (centre, _) in TABLE_AREAS.items()})
     names.update({t: t for t in TABLE_AREAS})
     for name, (x, y) in spots.items():
-        u, v = world.project(camera, (x + LABEL_OFFSET, y, 0.0))
-        text = names[name]
-        box = draw.textbbox((0, 0), text)
-        w, h = box[2] - box[0], box[3] - box[1]
-        draw.rectangle((u - w / 2 - 2, v - h / 2 - 2, u + w / 2 + 2, v + h / 2 + 2),
-                       fill=(255, 255, 255))
-        draw.text((u - w / 2, v - h / 2 - box[1]), text, fill=(0, 0, 0))
+        draw_label(draw, world.project(camera, (x + LABEL_OFFSET, y, 0.0)), names[name])
     return image
 
 
@@ -49,17 +42,10 @@ def _mark_tables(world: World) -> None:
 
 
 def render_png(ingredients: int, seed: int) -> bytes:
-    from PIL import Image
-
     world, _scene, _task = build_world(ingredients, seed)
-    try:
+    with world:
         _mark_tables(world)
-        image = label(world, CAMERA, Image.fromarray(world.render(CAMERA)))
-    finally:
-        world.close()
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
-    return buffer.getvalue()
+        return png_bytes(label(world, CAMERA, render_image(world, CAMERA)))
 
 
 def describe(ingredients: int, seed: int) -> str:

@@ -30,6 +30,7 @@ from ...sim.geometry import Pose
 from ...sim.world import World
 from ...streams.language import PDDLProblem
 from ..packaged import domain_files
+from ..simulated import SimulatedProblem
 
 #: the box: inside 16 cm (x) by 28 cm (y), walls 3 cm tall and 1 cm thick, floor 1 cm
 BOX_INNER = (0.16, 0.28, 0.03)
@@ -111,11 +112,8 @@ class PackingScene:
         return BOX_AT[2] + WALL
 
 
-@dataclass(frozen=True, slots=True)
-class PackingProblem:
-    world: World
-    scene: PackingScene
-    pddl: PDDLProblem
+#: one problem's world, its items and box and its PDDLStream problem
+PackingProblem = SimulatedProblem[PackingScene]
 
 
 def build_world(kinds: tuple[str, ...], seed: int) -> tuple[World, PackingScene]:
@@ -164,7 +162,7 @@ def problem(kinds: tuple[str, ...], seed: int = 0) -> PackingProblem:
     constant_map = {name: name for name in (*scene.items, scene.lid)}
     pddl = PDDLProblem(DOMAIN_PDDL, constant_map, STREAM_PDDL, streams.stream_map(), init,
                        goal)
-    return PackingProblem(world, scene, pddl)
+    return SimulatedProblem(world, scene, pddl)
 
 
 def _benchmark() -> tuple[tuple[tuple[str, ...], int], ...]:

@@ -1,7 +1,7 @@
 """Replay a Packing plan with physics (``--execute``) and, if asked, record it as a GIF.
 
 The plan's trajectories run in a fresh world of the same problem through
-:class:`coast_z3.sim.execute.Executor`, as Shelf's do: each action follows its first motion
+:func:`coast_z3.sim.execute.replay`, as Shelf's do: each action follows its first motion
 from home, the approach down, grasps or lets go, the approach back up and its second motion
 back home. At the end every object must be within 2 cm of where the plan put it, every item
 inside the box's walls and below the lid's plate, and the lid on the box.
@@ -10,71 +10,35 @@ inside the box's walls and below the lid's plate, and the lid on the box.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from ...sim import fixtures
-from ...sim.execute import ExecutionReport, Executor
+from ...sim.execute import ArmMotion, Execution, ExecutionReport, replay
 from ...sim.world import World
 from . import PackingScene, build_world
 from .picture import SMALL_CAMERA
 
-FRAME_EVERY = 150  # physics steps between GIF frames (240 steps are one simulated second)
 
-
-@dataclass(frozen=True, slots=True)
-class Execution:
-    ok: bool
-    reason: str
-    frames: int = 0
+def motion(action) -> ArmMotion:
+    """A pick's or a place's arguments as the arm's motion (one Panda)."""
+    body, pose = action.args[0], action.args[1]
+    approach, first, second = action.args[-3:]
+    return ArmMotion(action.name == "pick", "panda", body, pose, first, approach, second)
 
 
 def execute(kinds: tuple[str, ...], seed: int, plan: Sequence, gif: str | None = None
             ) -> Execution:
     """Run ``plan`` (actions with real values, as ``solve`` returns them) in physics."""
-    from PIL import Image
-
     world, scene = build_world(kinds, seed)
-    frames: list = []
-    try:
-        def record() -> None:
-            frames.append(Image.fromarray(world.render(SMALL_CAMERA)))
-
-        executor = Executor(world, observer=record if gif else None,
-                            observe_every=FRAME_EVERY if gif else 0)
-        if gif:
-            record()
-        expected = {name: world.pose(name) for name in (*scene.items, scene.lid)}
-        for action in plan:
-            body, pose = action.args[0], action.args[1]
-            approach, first, second = action.args[-3:]
-            executor.follow(first)
-            executor.follow(approach)
-            if action.name == "pick":
-                executor.grasp("panda", body)
-                expected.pop(body, None)
-            else:
-                executor.release(body)
-                expected[body] = pose
-            executor.follow(approach.reverse())
-            executor.follow(second.reverse())
-        executor.settle()
-        if gif:
-            record()
-        report = _packed(world, scene, executor.check(expected))
-    finally:
-        world.close()
-    if gif:
-        from ..shelf.execute import _write_gif
-
-        _write_gif(frames, gif)
-    return Execution(report.ok, report.reason, len(frames))
+    with world:
+        return replay(world, [motion(a) for a in plan],
+                      {name: world.pose(name) for name in (*scene.items, scene.lid)},
+                      camera=SMALL_CAMERA, gif=gif,
+                      judge=lambda report: _packed(world, scene, report))
 
 
 def _packed(world: World, scene: PackingScene, report: ExecutionReport) -> ExecutionReport:
-    if not report.ok:
-        return report
     region = fixtures.inside(world, scene.box)
     closed = fixtures.closing_pose(world, scene.lid, scene.box)
     lid_off = float(np.linalg.norm(np.subtract(world.pose(scene.lid).position,

@@ -9,8 +9,7 @@ above the box and hides it; the grasp text says where home is.
 
 from __future__ import annotations
 
-import io
-
+from ...sim.images import draw_label, png_bytes, render_image
 from ...sim.world import Camera, World
 from . import BOX_INNER, LID_SKIRT, SIZES, build_world
 
@@ -28,28 +27,16 @@ def label_objects(world: World, camera: Camera, image, names):
     for name in names:
         low, high = world.bounds(name)
         centre = ((low[0] + high[0]) / 2, (low[1] + high[1]) / 2, float(high[2]))
-        u, v = world.project(camera, centre)
-        box = draw.textbbox((0, 0), name)
-        w, h = box[2] - box[0], box[3] - box[1]
-        draw.rectangle((u - w / 2 - 2, v - h / 2 - 2, u + w / 2 + 2, v + h / 2 + 2),
-                       fill=(255, 255, 255))
-        draw.text((u - w / 2, v - h / 2 - box[1]), name, fill=(0, 0, 0))
+        draw_label(draw, world.project(camera, centre), name)
     return image
 
 
 def render_png(kinds: tuple[str, ...], seed: int) -> bytes:
-    from PIL import Image
-
     world, scene = build_world(kinds, seed)
-    world.robot("panda").set_configuration(PICTURE_ARM)
-    try:
-        image = label_objects(world, CAMERA, Image.fromarray(world.render(CAMERA)),
-                              [*scene.items, scene.lid, scene.box])
-    finally:
-        world.close()
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
-    return buffer.getvalue()
+    with world:
+        world.robot("panda").set_configuration(PICTURE_ARM)
+        return png_bytes(label_objects(world, CAMERA, render_image(world, CAMERA),
+                                       [*scene.items, scene.lid, scene.box]))
 
 
 def describe(kinds: tuple[str, ...], seed: int) -> str:

@@ -16,8 +16,6 @@ with the reference file in ``benchmarks/shelf.py``'s committed run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ...errors import OptionError
@@ -25,6 +23,7 @@ from ...sim.scenes import COLUMNS, ROWS, ShelfScene, shelf_scene, tile_centres
 from ...sim.world import World
 from ...streams.language import PDDLProblem
 from ..packaged import domain_files
+from ..simulated import SimulatedProblem
 from .streams import ShelfStreams
 
 GOAL_TILE = "t11"
@@ -67,14 +66,8 @@ def layout(blocks: int, seed: int) -> tuple[str, ...]:
     return (red, *rest[:blocks - 1])
 
 
-@dataclass(frozen=True, slots=True)
-class ShelfProblem:
-    """One problem's world, its tiles and its PDDLStream problem (the streams run in the
-    world, so it lives as long as the problem is used)."""
-
-    world: World
-    scene: ShelfScene
-    pddl: PDDLProblem
+#: one problem's world, its tiles and its PDDLStream problem
+ShelfProblem = SimulatedProblem[ShelfScene]
 
 
 def build_world(blocks: int, seed: int) -> tuple[World, ShelfScene]:
@@ -111,7 +104,7 @@ def problem(blocks: int = 4, seed: int = 0, motion_time: float | None = None) ->
     constant_map = {name: name for name in scene.blocks} | {t: t for t in scene.tiles}
     pddl = PDDLProblem(DOMAIN_PDDL, constant_map, STREAM_PDDL, streams.stream_map(), init,
                        ("On", GOAL_BLOCK, GOAL_TILE))
-    return ShelfProblem(world, scene, pddl)
+    return SimulatedProblem(world, scene, pddl)
 
 
 #: The benchmark set: 30 problems sorted by size, (blocks, seed), 3..8 blocks, 5 seeds each.
@@ -120,11 +113,11 @@ BENCHMARK: tuple[tuple[int, int], ...] = tuple((3 + i // 5, i % 5) for i in rang
 
 def benchmark_problem(index: int) -> PDDLProblem:
     """Problem ``index`` (0-29) of the benchmark set as a PDDLStream problem."""
-    blocks, seed = _entry(index)
+    blocks, seed = entry(index)
     return problem(blocks, seed).pddl
 
 
-def _entry(index: int) -> tuple[int, int]:
+def entry(index: int) -> tuple[int, int]:
     if not 0 <= index < len(BENCHMARK):
         raise OptionError(f"the Shelf benchmark set has problems 0 to {len(BENCHMARK) - 1}")
     return BENCHMARK[index]

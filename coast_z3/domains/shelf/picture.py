@@ -9,8 +9,7 @@ Tile names are drawn next to each tile's front edge, where no block covers them.
 
 from __future__ import annotations
 
-import io
-
+from ...sim.images import draw_label, png_bytes, render_image
 from ...sim.world import Camera, World
 from . import GOAL_BLOCK, GOAL_TILE, build_world
 
@@ -26,31 +25,19 @@ def label_tiles(world: World, camera: Camera, image, tiles: dict[str, tuple[floa
 
     draw = ImageDraw.Draw(image)
     for name, (x, y) in tiles.items():
-        u, v = world.project(camera, (x - 0.042, y, floor_z))
-        text = name + (" (goal)" if name == GOAL_TILE else "")
-        box = draw.textbbox((0, 0), text)
-        w, h = box[2] - box[0], box[3] - box[1]
-        draw.rectangle((u - w / 2 - 2, v - h / 2 - 2, u + w / 2 + 2, v + h / 2 + 2),
-                       fill=(255, 255, 255))
-        draw.text((u - w / 2, v - h / 2 - box[1]), text, fill=(0, 0, 0))
+        draw_label(draw, world.project(camera, (x - 0.042, y, floor_z)),
+                   name + (" (goal)" if name == GOAL_TILE else ""))
     return image
 
 
 def scene_image(world: World, tiles, floor_z: float, camera: Camera = CAMERA):
-    from PIL import Image
-
-    return label_tiles(world, camera, Image.fromarray(world.render(camera)), tiles, floor_z)
+    return label_tiles(world, camera, render_image(world, camera), tiles, floor_z)
 
 
 def render_png(blocks: int, seed: int) -> bytes:
     world, scene = build_world(blocks, seed)
-    try:
-        image = scene_image(world, scene.tiles, scene.floor_z)
-    finally:
-        world.close()
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
-    return buffer.getvalue()
+    with world:
+        return png_bytes(scene_image(world, scene.tiles, scene.floor_z))
 
 
 def describe(blocks: int, seed: int) -> str:
