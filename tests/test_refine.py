@@ -455,3 +455,35 @@ def test_a_block_learned_from_unlucky_samples_is_undone_by_a_restart():
     result = refine_incremental(load(p), "pysat", attempts=10)
     assert result.status is RefinementStatus.SOLVED, result.reason
     assert result.stats.strategy.restarts >= 1
+
+
+DOOR_DOMAIN = """(define (domain door)
+  (:predicates (Route ?r) (Open) (Closed) (WalkedOpen) (WalkedClosed))
+  (:action walk-closed :parameters (?r)
+    :precondition (and (Route ?r) (Closed)) :effect (WalkedClosed))
+  (:action walk-open :parameters (?r)
+    :precondition (and (Route ?r) (Open)) :effect (WalkedOpen))
+  (:action open-door :parameters ()
+    :precondition (Closed) :effect (and (Open) (not (Closed)))))"""
+DOOR_STREAMS = """(define (stream door)
+  (:stream find-route :outputs (?r) :certified (Route ?r) :fluents (Open)))"""
+
+
+def test_a_fluent_result_relied_on_in_two_states_is_sampled_in_each():
+    """One optimistic route serves a walk before and a walk after the door opens; the route
+    stream reads the door's state. Sampled only where it is first used (before the fix),
+    both walks got the route around the closed door; each walk must get its own state's."""
+    seen = []
+
+    def find_route(fluents=()):
+        state = "open" if ("open",) in [tuple(f) for f in fluents] else "closed"
+        seen.append(state)
+        yield (f"route-{state}",)
+
+    p = PDDLProblem(DOOR_DOMAIN, {}, DOOR_STREAMS, {"find-route": from_gen_fn(find_route)},
+                    [("Closed",)], ("and", ("WalkedOpen",), ("WalkedClosed",)))
+    result = refine_incremental(load(p), "pysat", max_failures=5, attempts=2)
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    routes = {a.name: a.args[0] for a in result.plan if a.name.startswith("walk")}
+    assert routes == {"walk-closed": "route-closed", "walk-open": "route-open"}, result.plan
+    assert sorted(set(seen)) == ["closed", "open"]

@@ -15,7 +15,8 @@ from ..streams.language import Action
 from ..streams.optimistic import StreamResult, is_rule, stream_plan
 from ..streams.problem import LoadedProblem
 from .cost import plan_cost
-from .replay import check_refined, plan_states, relying_step
+from .fluent_uses import split_fluent_uses
+from .replay import check_refined, first_use, plan_states, relying_step
 from .sampling import Samplers, bind, bind_queue
 
 
@@ -72,25 +73,28 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: Samplers,
     states = plan_states(task, actions)
     ordered = stream_plan(loaded.domain, plan, facts, states, priority=samplers.expected_cost,
                           goal=loaded.goal)
+    # a fluent result relied on in several states: one copy per state (its own outputs)
+    split, ordered = split_fluent_uses(loaded, plan, ordered, states)
     if binding_queue:  # COAST: best-first over partial bindings, within the budget
-        bindings, failed = bind_queue(loaded, plan, states, ordered, samplers,
+        bindings, failed = bind_queue(loaded, split, states, ordered, samplers,
                                        budget_s or 0.0, {} if choice is None else choice)
     else:
-        bindings, failed = bind(loaded, plan, states, ordered, samplers, attempts, budget_s,
+        bindings, failed = bind(loaded, split, states, ordered, samplers, attempts, budget_s,
                                  choice)
     if failed is None:
-        check_refined(loaded, plan, ordered, bindings)
+        check_refined(loaded, split, ordered, bindings)
 
         def real(terms):
             return tuple(loaded.session.value(bindings.get(a, a)) for a in terms)
 
         preimage = [(atom.predicate, *real(atom.args))
                     for result in ordered for atom in result.certified]
-        refined = [Action(name, real(args)) for name, args in plan]
+        refined = [Action(name, real(args)) for name, args in split]
         return PlanRefinement(plan, ordered, refined, preimage,
                               cost=plan_cost(loaded, refined))
-    relying = relying_step(loaded, plan, failed, states)
-    step = max(0, len(plan) - 1) if relying is None else relying
+    relying = (failed.step if failed.step is not None
+               else relying_step(loaded, split, failed, states))
+    step = first_use(loaded, split, failed, states)
     state = task.initial_state()
     for action in actions[:step]:
         state = task.apply(action, state)

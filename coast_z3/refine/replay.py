@@ -75,5 +75,7 @@ def first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
                result: StreamResult, states: list[set[Atom]]) -> int:
     """:func:`relying_step`, or the step that ends the plan when only the goal relies on
     the result."""
+    if result.step is not None:
+        return result.step
     step = relying_step(loaded, plan, result, states)
     return max(0, len(plan) - 1) if step is None else step

@@ -45,6 +45,9 @@ class StreamResult:
     domain: tuple[Atom, ...]
     level: int
     copy: int = 0  # several optimistic output sets of one instance (COAST's fresh samples)
+    #: a fluent result sampled in one step's state (refine.fluent_uses: one per state it is
+    #: relied on in); None: the state of the first step relying on it
+    step: int | None = None
 
     @property
     def key(self) -> tuple[str, tuple[str, ...], int]:
