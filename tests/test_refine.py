@@ -458,30 +458,38 @@ def test_a_block_learned_from_unlucky_samples_is_undone_by_a_restart():
 
 
 DOOR_DOMAIN = """(define (domain door)
-  (:predicates (Route ?r) (Open) (Closed) (WalkedOpen) (WalkedClosed))
+  (:predicates (Route ?r) (Key ?k) (Open ?k) (Closed) (WalkedOpen) (WalkedClosed))
   (:action walk-closed :parameters (?r)
     :precondition (and (Route ?r) (Closed)) :effect (WalkedClosed))
-  (:action walk-open :parameters (?r)
-    :precondition (and (Route ?r) (Open)) :effect (WalkedOpen))
-  (:action open-door :parameters ()
-    :precondition (Closed) :effect (and (Open) (not (Closed)))))"""
+  (:action walk-open :parameters (?r ?k)
+    :precondition (and (Route ?r) (Open ?k)) :effect (WalkedOpen))
+  (:action open-door :parameters (?k)
+    :precondition (and (Key ?k) (Closed)) :effect (and (Open ?k) (not (Closed)))))"""
 DOOR_STREAMS = """(define (stream door)
+  (:stream find-key :outputs (?k) :certified (Key ?k) :fluents (Closed))
   (:stream find-route :outputs (?r) :certified (Route ?r) :fluents (Open)))"""
 
 
 def test_a_fluent_result_relied_on_in_two_states_is_sampled_in_each():
     """One optimistic route serves a walk before and a walk after the door opens; the route
     stream reads the door's state. Sampled only where it is first used (before the fix),
-    both walks got the route around the closed door; each walk must get its own state's."""
+    both walks got the route around the closed door; each walk must get its own state's,
+    and the open door's key (sampled after the first route) must be bound when the second
+    state is read."""
     seen = []
 
     def find_route(fluents=()):
-        state = "open" if ("open",) in [tuple(f) for f in fluents] else "closed"
+        keys = [f[1] for f in fluents if f[0] == "open"]
+        assert all(k == "brass" for k in keys), keys  # a key not yet sampled: None
+        state = "open" if keys else "closed"
         seen.append(state)
         yield (f"route-{state}",)
 
-    p = PDDLProblem(DOOR_DOMAIN, {}, DOOR_STREAMS, {"find-route": from_gen_fn(find_route)},
-                    [("Closed",)], ("and", ("WalkedOpen",), ("WalkedClosed",)))
+    stream_map = {"find-route": from_gen_fn(find_route),
+                  # fluent too, so the stream plan samples it after the first route
+                  "find-key": from_gen_fn(lambda fluents=(): iter([("brass",)]))}
+    p = PDDLProblem(DOOR_DOMAIN, {}, DOOR_STREAMS, stream_map, [("Closed",)],
+                    ("and", ("WalkedOpen",), ("WalkedClosed",)))
     result = refine_incremental(load(p), "pysat", max_failures=5, attempts=2)
     assert result.status is RefinementStatus.SOLVED, result.reason
     routes = {a.name: a.args[0] for a in result.plan if a.name.startswith("walk")}

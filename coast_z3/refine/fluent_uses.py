@@ -11,6 +11,8 @@ where it is first used is unsound.
 :func:`split_fluent_uses` gives each further state its own copy of the result, with fresh
 optimistic outputs that only the steps in that state take as arguments, so that each is
 sampled with its own state's facts (PDDLStream does the same when it binds fluent streams).
+The copies go last in the stream plan: a later state holds objects (a placement, a
+configuration) that results further down the plan bind.
 A copy is made only where that is well defined: the result's outputs feed no other stream
 (a copy would need copies of its consumers too) and no relying step's effects mention them
 (a later step would then need the copy's outputs as well).
@@ -43,6 +45,7 @@ def split_fluent_uses(loaded: LoadedProblem, plan: Sequence[Step],
     it is relied on in (see the module docstring); unchanged when there is none."""
     plan = list(plan)
     out: list[StreamResult] = []
+    copies: list[StreamResult] = []  # last: the objects of their states are bound by then
     consumed = {x for r in ordered for x in r.inputs}
     for result in ordered:
         out.append(result)
@@ -70,10 +73,10 @@ def split_fluent_uses(loaded: LoadedProblem, plan: Sequence[Step],
             rename = {o: f"{o}@{group[0]}" for o in result.outputs}
             certified = tuple(Atom(a.predicate, tuple(rename.get(x, x) for x in a.args))
                               for a in result.certified)
-            out.append(dataclasses.replace(result, outputs=tuple(rename[o] for o in
+            copies.append(dataclasses.replace(result, outputs=tuple(rename[o] for o in
                                                                  result.outputs),
                                            certified=certified, step=group[0]))
             for step in group:
                 name, args = plan[step]
                 plan[step] = (name, tuple(rename.get(x, x) for x in args))
-    return plan, out
+    return plan, out + copies
