@@ -389,9 +389,10 @@ def test_coast_solves_the_kinematic_toy_well_inside_the_limit():
 
 
 def test_coast_stops_grounding_a_timestep_rewrite_at_its_time_limit():
-    """Grounding the rewrite of 256 timesteps takes ~50 s here (one relaxation round per
-    timestep); the grounder ignored COAST's deadline and the run overran its limit by that
-    much (coast+z3 on Shelf, #13). Now it stops between candidate batches: a timeout."""
+    """The grounder ignored COAST's deadline, and a big rewrite's grounding overran the
+    limit by tens of seconds (coast+z3 on Shelf, #13). Now it stops between candidate
+    batches: a timeout. 4096 timesteps: ~16 s of grounding here (one relaxation round per
+    timestep, each linear since the rounds are semi-naive)."""
     import time
 
     from coast_z3.domains import toy
@@ -400,10 +401,10 @@ def test_coast_stops_grounding_a_timestep_rewrite_at_its_time_limit():
 
     start = time.monotonic()
     result = coast_queue.refine_coast(load(toy.benchmark_problem(5)), "pysat", max_time=1.0,
-                                      timesteps=256)
+                                      timesteps=4096)
     assert result.status is RefinementStatus.TIMEOUT, result.reason
     assert "grounding" in result.reason
-    assert time.monotonic() - start < 15  # the limit and the optimistic task, not 50 s
+    assert time.monotonic() - start < 10  # the limit and the optimistic task, not 16 s
 
 
 def test_coast_asks_the_backend_registry_whether_a_planner_plans_lifted():

@@ -372,7 +372,7 @@ def test_a_universal_over_an_implied_conjunction_joins_its_static_guard(monkeypa
 
 def test_grounding_stops_at_its_deadline():
     """A deadline is checked between batches of candidate bindings (COAST's timestep
-    rewrite of 256 timesteps takes ~50 s to ground here: it must not overrun a time limit)."""
+    rewrite of 2048 timesteps takes ~8 s to ground here: it must not overrun a time limit)."""
     from coast_z3.domains import toy
     from coast_z3.errors import GroundingTimeout
     from coast_z3.refine.coast import coast_rewrite
@@ -380,7 +380,7 @@ def test_grounding_stops_at_its_deadline():
 
     loaded = load(toy.benchmark_problem(5))
     problem, _ = optimistic_problem(loaded)
-    rewritten = coast_rewrite(loaded.domain, problem, [], timesteps=256)
+    rewritten = coast_rewrite(loaded.domain, problem, [], timesteps=2048)
     start = time.monotonic()
     with pytest.raises(GroundingTimeout, match="deadline"):
         ground(*rewritten, deadline=start + 0.2)
@@ -396,3 +396,49 @@ def test_each_grounding_pass_is_timed():
     assert list(times) == ["normalize", "relax", "instantiate", "prune", "index"]
     assert all(t >= 0 for t in times.values())
     assert sum(times.values()) <= task.stats.time_s + 1e-6
+
+
+def _ground_both(domain, problem, monkeypatch):
+    from coast_z3.pddl.ground import _Grounder
+
+    tasks = {}
+    for semi in (False, True):
+        monkeypatch.setattr(_Grounder, "semi_naive", semi)
+        tasks[semi] = ground(domain, problem)
+    return tasks[False], tasks[True]
+
+
+def _signature(task):
+    return ({(a.name, a.args, a.pre_pos, a.pre_neg, a.add, a.delete) for a in task.actions},
+            task.facts, task.init, task.goal_pos, task.goal_neg)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_semi_naive_rounds_ground_the_same_task(name, monkeypatch):
+    """Semi-naive relaxation (a round joins only through the atoms the last round reached)
+    gives exactly the task of full rounds."""
+    domain, problem = _load(name, 1)
+    full, semi = _ground_both(domain, problem, monkeypatch)
+    assert _signature(full) == _signature(semi)
+    assert full.stats.bindings_enumerated >= semi.stats.bindings_enumerated
+
+
+def test_a_timestep_rewrite_grounds_in_linear_work(monkeypatch):
+    """COAST's timestep rewrite reaches one clock atom per round; full rounds re-joined every
+    binding each round (quadratic: 128 timesteps of the toy took 18 s, 0.6 s semi-naive).
+    The candidate bindings looked at must grow about linearly with the timesteps, and the
+    task be the same."""
+    from coast_z3.domains import toy
+    from coast_z3.refine.coast import coast_rewrite
+    from coast_z3.streams.problem import load, optimistic_problem
+
+    loaded = load(toy.benchmark_problem(5))
+    problem, _ = optimistic_problem(loaded)
+    counts = {}
+    for n in (16, 32):
+        full, semi = _ground_both(*coast_rewrite(loaded.domain, problem, [], timesteps=n),
+                                  monkeypatch)
+        assert _signature(full) == _signature(semi)
+        counts[n] = (full.stats.bindings_enumerated, semi.stats.bindings_enumerated)
+    assert counts[32][1] < 2.5 * counts[16][1]  # linear, semi-naive
+    assert counts[32][0] > 3 * counts[16][0]  # quadratic, full rounds

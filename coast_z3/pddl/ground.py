@@ -33,7 +33,7 @@ import itertools
 import time
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from ..errors import GroundingError, GroundingTimeout, PDDLSemanticError
@@ -220,6 +220,22 @@ class _Schema:
     depends: frozenset[str] = frozenset()
     # the variables of a top-level existential whose atoms join too (dropped from bindings)
     lifted: tuple[TypedName, ...] = ()
+    # predicates read positively outside the join atoms (in a disjunction, a quantifier's
+    # body...): a new atom of one can satisfy the precondition without a new join atom
+    loose: frozenset[str] = frozenset()
+    # per join atom i: the join order that starts from it (semi-naive rounds, made on use)
+    delta_orders: dict[int, tuple[int, ...]] = field(default_factory=dict, compare=False)
+
+
+def _loose_reads(cond: Condition, join: frozenset[Atom]) -> frozenset[str]:
+    """Predicates of the positive atom occurrences of ``cond`` that are not join atoms."""
+    if isinstance(cond, Atom):
+        return frozenset() if cond in join else frozenset((cond.predicate,))
+    if isinstance(cond, And):
+        return frozenset().union(*(_loose_reads(part, join) for part in cond.operands))
+    if isinstance(cond, Exists):
+        return _loose_reads(cond.body, join)
+    return _read_positively(cond)
 
 
 def _necessary_atoms(nnf: Condition) -> Iterator[Atom]:
@@ -254,6 +270,22 @@ def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Ato
     return tuple(ordered)
 
 
+def _order_from(first: int, join: Sequence[Atom]) -> tuple[int, ...]:
+    """Join indices starting with ``first`` (a round's new atom: few candidates), then
+    greedily the atom sharing the most variables already bound (as :func:`_order_join`)."""
+    bound = {t for t in join[first].args if t.startswith("?")}
+    order = [first]
+    remaining = [j for j in range(len(join)) if j != first]
+    while remaining:
+        best = max(remaining, key=lambda j: (sum(t in bound for t in join[j].args) -
+                                             0.5 * sum(t not in bound for t in join[j].args
+                                                       if t.startswith("?"))))
+        remaining.remove(best)
+        order.append(best)
+        bound.update(t for t in join[best].args if t.startswith("?"))
+    return tuple(order)
+
+
 def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Condition,
                  effect: Effect | None, is_axiom: bool) -> _Schema:
     nnf = to_nnf(precondition)
@@ -275,13 +307,16 @@ def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Con
     if effect is not None:
         _flatten_effect(effect, (), (), entries, costs)
     return _Schema(name, parameters, nnf, join, free, tuple(entries), tuple(costs), is_axiom,
-                   _read_positively(nnf), lifted)
+                   _read_positively(nnf), lifted, _loose_reads(nnf, frozenset(join)))
 
 
 # --------------------------------------------------------------------------- the grounder
 
 
 class _Grounder:
+    #: semi-naive relaxation rounds (tests switch it off to compare)
+    semi_naive = True
+
     def __init__(self, domain: Domain, problem: Problem,
                  deadline: float | None = None) -> None:
         self.domain = domain
@@ -310,8 +345,9 @@ class _Grounder:
                 self.static_true.add(key)
         self.reached: set[Key] = set(self.static_true) | self.init_fluent
         self.by_predicate: dict[str, list[tuple[str, ...]]] = defaultdict(list)
-        for predicate, args in self.reached:
-            self.by_predicate[predicate].append(args)
+        self.position: dict[Key, int] = {}  # an atom's index in its by_predicate list
+        for key in self.reached:
+            self._append(key)
         self.schemas = [
             _make_schema(a.name, a.parameters, a.precondition, a.effect, False)
             for a in domain.actions
@@ -341,24 +377,61 @@ class _Grounder:
             self.objects_of(types)
         return obj in self._by_type_set[types]
 
+    def _append(self, key: Key) -> None:
+        atoms = self.by_predicate[key[0]]
+        self.position[key] = len(atoms)
+        atoms.append(key[1])
+
     # bindings -----------------------------------------------------------------------------
-    def bindings(self, schema: _Schema) -> Iterator[dict[str, str]]:
+    def bindings(self, schema: _Schema, delta: dict[str, int] | None = None
+                 ) -> Iterator[dict[str, str]]:
+        """The bindings of ``schema``'s join; with ``delta`` (predicate -> index of its first
+        atom reached last round) only those using at least one such new atom (semi-naive:
+        each of them once, from the join order that starts with that atom)."""
+        found = self._bindings(schema) if delta is None else self._delta_bindings(schema, delta)
         if not schema.lifted:
-            yield from self._bindings(schema)
+            yield from found
             return
         drop, seen = {v.name for v in schema.lifted}, set()
-        for binding in self._bindings(schema):
+        for binding in found:
             projected = {k: v for k, v in binding.items() if k not in drop}
             key = tuple(sorted(projected.items()))
             if key not in seen:
                 seen.add(key)
                 yield projected
 
-    def _bindings(self, schema: _Schema) -> Iterator[dict[str, str]]:
-        types = {p.name: p.types for p in schema.parameters + schema.lifted}
+    def _delta_bindings(self, schema: _Schema, delta: dict[str, int]
+                        ) -> Iterator[dict[str, str]]:
         join = schema.join
+        for i, atom in enumerate(join):
+            start = delta.get(atom.predicate)
+            if start is None:
+                continue
+            order = schema.delta_orders.get(i)
+            if order is None:
+                order = _order_from(i, join)
+                schema.delta_orders[i] = order
+            # atom i among the new atoms; an earlier join atom over a fresh predicate among
+            # the old ones (a binding with two new atoms comes from the first of them only)
+            windows: dict[int, tuple[int, int | None]] = {i: (start, None)}
+            for j in range(i):
+                earlier = delta.get(join[j].predicate)
+                if earlier is not None:
+                    windows[j] = (0, earlier)
+            yield from self._bindings(schema, order, windows)
+
+    def _bindings(self, schema: _Schema, order: Sequence[int] | None = None,
+                  windows: dict[int, tuple[int, int | None]] | None = None
+                  ) -> Iterator[dict[str, str]]:
+        """The join's bindings, the atoms taken in ``order`` (default the schema's); atom j
+        in ``windows`` only from the slice (lo, hi) of its predicate's reached atoms."""
+        types = {p.name: p.types for p in schema.parameters + schema.lifted}
+        join = schema.join if order is None else tuple(schema.join[j] for j in order)
+        limits = [None] * len(join) if not windows else [
+            windows.get(j) for j in (order or range(len(join)))]
         reached = self.reached
         by_predicate = self.by_predicate
+        position = self.position
 
         def extend(index: int, binding: dict[str, str]) -> Iterator[dict[str, str]]:
             if index == len(join):
@@ -366,11 +439,20 @@ class _Grounder:
                 return
             atom = join[index]
             args = atom.args
+            window = limits[index]
             if all(not t.startswith("?") or t in binding for t in args):
-                if (atom.predicate, tuple(binding.get(t, t) for t in args)) in reached:
+                key = (atom.predicate, tuple(binding.get(t, t) for t in args))
+                if key in reached:
+                    if window is not None:
+                        at, (lo, hi) = position[key], window
+                        if at < lo or (hi is not None and at >= hi):
+                            return
                     yield from extend(index + 1, binding)
                 return
-            for candidate in by_predicate.get(atom.predicate, ()):
+            candidates: Sequence[tuple[str, ...]] = by_predicate.get(atom.predicate, ())
+            if window is not None:
+                candidates = candidates[window[0]:window[1]]
+            for candidate in candidates:
                 new = binding
                 ok = True
                 for term, value in zip(args, candidate):
@@ -561,6 +643,7 @@ class _Grounder:
         # precondition reads got new atoms in the last round (a timestep rewrite needs one
         # round per timestep; re-testing every rejected binding each round was 7x slower there)
         fresh: set[str] | None = None
+        starts: dict[str, int] = {}  # fresh predicate -> its first atom reached last round
         while changed:
             changed = False
             rounds += 1
@@ -569,7 +652,14 @@ class _Grounder:
                 if fresh is not None and schema.depends.isdisjoint(fresh):
                     continue
                 done = accepted[index]
-                for binding in self.bindings(schema):
+                # semi-naive: only bindings that use a new atom can be new, unless a new atom
+                # can satisfy the precondition outside the join; worth it when the new atoms
+                # are the smaller part (one clock atom a round), not in the first rounds
+                delta = (starts if fresh is not None and self.semi_naive
+                         and schema.loose.isdisjoint(fresh) and all(
+                             2 * starts[p] >= len(self.by_predicate[p])
+                             for p in schema.depends & fresh) else None)
+                for binding in self.bindings(schema, delta):
                     tried += 1
                     if not tried % _DEADLINE_BATCH:
                         self.check_deadline()
@@ -606,13 +696,16 @@ class _Grounder:
                     still_pending.append((entry, binding))
             pending, added = still_pending, []
             fresh = set()
+            starts = {}
             for key in new_atoms:
                 if key not in self.reached:
+                    if key[0] not in starts:
+                        starts[key[0]] = len(self.by_predicate[key[0]])
                     self.reached.add(key)
-                    self.by_predicate[key[0]].append(key[1])
+                    self._append(key)
                     fresh.add(key[0])
                     changed = True
-        return Reachability(accepted, rounds, candidates)
+        return Reachability(accepted, rounds, candidates, tried)
 
     def check_deadline(self) -> None:
         if self.deadline is not None and time.monotonic() > self.deadline:
@@ -700,6 +793,8 @@ class Reachability(NamedTuple):
     accepted: dict[int, dict[tuple[str, ...], dict[str, str]]]
     rounds: int
     candidates: int
+    enumerated: int = 0  # bindings the joins produced, accepted before or not
+
 
 
 class RawEffect(NamedTuple):
@@ -787,6 +882,7 @@ def ground(domain: Domain, problem: Problem, *, deadline: float | None = None) -
         aux_facts=len(pruned.aux),
         time_s=time.perf_counter() - start,
         pass_times=clock.times,
+        bindings_enumerated=reach.enumerated,
     )
     object.__setattr__(task, "stats", stats)
     return task

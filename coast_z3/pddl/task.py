@@ -67,6 +67,9 @@ class GroundingStats:
     time_s: float
     # wall time per grounding pass, in pass order (see coast_z3.pddl.ground)
     pass_times: Mapping[str, float] = field(default_factory=dict)
+    # bindings the relaxation's joins produced (the pass's work; candidate_actions counts
+    # the new ones only)
+    bindings_enumerated: int = 0
 
 
 @dataclass(frozen=True, eq=False)
