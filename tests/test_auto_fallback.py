@@ -48,3 +48,27 @@ def test_never_falls_back_when_switched_off():
     domain, problem, task = _blocksworld(4)
     result = AutoPlanner(fallback_after_s=None).solve(task)
     assert result.stats["backend"] == "pysat"
+
+
+def test_the_switch_is_a_conflict_budget_not_a_clock():
+    """Which backend answers decides which plan a problem gets, so the switch must not
+    depend on the machine's speed: with an ample wall cap, a spent conflict budget is what
+    hands the task to Fast Downward, and a budget the SAT search does not reach leaves it
+    with pysat, the same on any machine."""
+    domain, problem, task = _blocksworld(8)
+    spent = AutoPlanner(fallback_after_s=600.0, fallback_after_conflicts=1).solve(task)
+    assert spent.stats["backend"] == "fd-lama" and spent.stats["fallback_by"] == "conflicts"
+    assert _valid(domain, problem, spent)
+    ample = AutoPlanner(fallback_after_s=600.0, fallback_after_conflicts=10**7).solve(task)
+    assert ample.stats["backend"] == "pysat" and ample.stats["budget_spent"] is False
+    assert 0 < ample.stats["conflicts"] < 10**7
+
+
+def test_the_sat_planner_stops_at_its_conflict_budget():
+    from coast_z3.planners.sat.planner import SatPlanner
+
+    domain, problem, task = _blocksworld(8)
+    for schedule in ("interleaved", "linear"):
+        result = SatPlanner("pysat", schedule=schedule).solve(task, conflict_budget=1)
+        assert result.status is PlanStatus.TIMEOUT and result.stats["budget_spent"]
+        assert "conflict budget of 1" in result.reason

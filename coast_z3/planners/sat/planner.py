@@ -43,14 +43,17 @@ class Outcome(enum.Enum):
     SAT = "sat"  # a plan at the horizon searched
     UNSAT = "unsat"  # no horizon up to the maximum has a plan
     TIMEOUT = "timeout"  # the deadline came first
+    BUDGET = "budget"  # the conflict budget was spent first (deterministic, unlike time)
 
 
 class Search(NamedTuple):
-    """A horizon search's result: the outcome, the horizon it ended at, solver calls."""
+    """A horizon search's result: the outcome, the horizon it ended at, solver calls and
+    the conflicts they met."""
 
     outcome: Outcome
     horizon: int
     calls: int
+    conflicts: int = 0
 
 
 def horizons(schedule: str, max_horizon: int, rate: float = 1.4, start: int = 1):
@@ -452,7 +455,12 @@ class SatPlanner:
         return self.session, False
 
     def solve(self, task: GroundTask, constraints: ConstraintSet | None = None, *,
-              deadline: float | None = None, seed: int = 0) -> PlanResult:
+              deadline: float | None = None, seed: int = 0,
+              conflict_budget: int | None = None) -> PlanResult:
+        """Plan ``task`` under ``constraints``. ``conflict_budget``: stop (status timeout,
+        ``stats["budget_spent"]``) once the solver calls met that many conflicts in all
+        (a call never gets more than is left); unlike ``deadline`` it ends at the same point
+        on any machine and load."""
         del seed  # the encodings and both solvers are deterministic
         if constraints is not None and not isinstance(constraints, ConstraintSet):
             raise TypeError("constraints must be a ConstraintSet (see coast_z3.constraints)")
@@ -475,8 +483,10 @@ class SatPlanner:
                               "delete effects are ignored (relaxed reachability)", stats=stats)
         t0 = time.perf_counter()
         search = self._interleaved if self.schedule == "interleaved" else self._in_order
-        outcome, horizon, calls = search(session, deadline)
+        outcome, horizon, calls, conflicts = search(session, deadline, conflict_budget)
         solve_s = time.perf_counter() - t0
+        stats["conflicts"] = conflicts
+        stats["budget_spent"] = outcome is Outcome.BUDGET
         stats.update(variables=session.encoding.vars.count, solver_calls=calls,
                      symmetry=session.symmetry_on(),
                      constraints_emitted=sum(a.emitted for a in session.active.values()),
@@ -500,6 +510,9 @@ class SatPlanner:
         diagnostics: dict[str, Any] = {}
         if outcome is Outcome.TIMEOUT:
             status, reason = PlanStatus.TIMEOUT, f"time limit reached at horizon {horizon}"
+        elif outcome is Outcome.BUDGET:
+            status = PlanStatus.TIMEOUT
+            reason = f"conflict budget of {conflict_budget} spent at horizon {horizon}"
         else:
             status = PlanStatus.UNSOLVABLE_WITHIN_HORIZON
             core = session.last_core(self.max_horizon)
@@ -517,25 +530,35 @@ class SatPlanner:
                      search_time_s=time.perf_counter() - start)
         return PlanResult(status, reason=reason, stats=stats, diagnostics=diagnostics)
 
-    def _in_order(self, session: SatSession, deadline: float | None) -> Search:
-        """Linear or geometric: one horizon after the other, each to its answer."""
+    def _in_order(self, session: SatSession, deadline: float | None,
+                  conflict_budget: int | None = None) -> Search:
+        """Linear or geometric: one horizon after the other, each to its answer (or, with
+        ``conflict_budget``, with what is left of it)."""
         calls = 0
         horizon = 0
+        start = session.solver.conflicts()
         for horizon in horizons(self.schedule, self.max_horizon):
             if session.known_unsat(horizon):
                 continue
+            spent = session.solver.conflicts() - start
             if deadline is not None and time.monotonic() > deadline:
-                return Search(Outcome.TIMEOUT, horizon, calls)
-            answer = session.solve(horizon, deadline)
+                return Search(Outcome.TIMEOUT, horizon, calls, spent)
+            left = None if conflict_budget is None else conflict_budget - spent
+            if left is not None and left <= 0:
+                return Search(Outcome.BUDGET, horizon, calls, spent)
+            answer = session.solve(horizon, deadline, left)
             calls += 1
             if answer is None:
-                return Search(Outcome.TIMEOUT, horizon, calls)
+                spent = session.solver.conflicts() - start
+                out = (Outcome.BUDGET if conflict_budget is not None
+                       and spent >= conflict_budget else Outcome.TIMEOUT)
+                return Search(out, horizon, calls, spent)
             if answer:
-                return Search(Outcome.SAT, horizon, calls)
-        return Search(Outcome.UNSAT, horizon, calls)
+                return Search(Outcome.SAT, horizon, calls, session.solver.conflicts() - start)
+        return Search(Outcome.UNSAT, horizon, calls, session.solver.conflicts() - start)
 
-    def _interleaved(self, session: SatSession,
-                     deadline: float | None) -> Search:
+    def _interleaved(self, session: SatSession, deadline: float | None,
+                     conflict_budget: int | None = None) -> Search:
         """Rintanen's algorithm B on one solver: several horizons (0, s, 2s, ...) are open at
         once and share the effort, horizon of rank i getting a conflict budget of
         ``budget * gamma**i`` per round. A hard unsatisfiable horizon then no longer blocks
@@ -550,19 +573,26 @@ class SatPlanner:
         pending = [h for h in candidates if not session.known_unsat(h)]
         calls = 0
         last = 0
+        start = session.solver.conflicts()
         while pending:
             for rank, horizon in enumerate(list(pending[:window])):
+                spent = session.solver.conflicts() - start
                 if deadline is not None and time.monotonic() > deadline:
-                    return Search(Outcome.TIMEOUT, horizon, calls)
+                    return Search(Outcome.TIMEOUT, horizon, calls, spent)
+                conflicts = max(200, int(budget * gamma ** rank))
+                if conflict_budget is not None:
+                    if spent >= conflict_budget:
+                        return Search(Outcome.BUDGET, horizon, calls, spent)
+                    conflicts = min(conflicts, conflict_budget - spent)
                 last = horizon
-                answer = session.solve(horizon, deadline,
-                                       max(200, int(budget * gamma ** rank)))
+                answer = session.solve(horizon, deadline, conflicts)
                 calls += 1
                 if answer:
-                    return Search(Outcome.SAT, horizon, calls)
+                    return Search(Outcome.SAT, horizon, calls,
+                                  session.solver.conflicts() - start)
                 if answer is False:
                     pending.remove(horizon)
-        return Search(Outcome.UNSAT, last, calls)
+        return Search(Outcome.UNSAT, last, calls, session.solver.conflicts() - start)
 
 
 def z3_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,

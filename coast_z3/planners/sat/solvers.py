@@ -33,6 +33,10 @@ class SatSolver(Protocol):
     def failed_assumptions(self) -> list[int]:
         """After an unsat answer: a subset of the assumptions that is already unsat."""
 
+    def conflicts(self) -> int:
+        """Conflicts met so far, over every solve call (a machine-independent measure of
+        the search's work)."""
+
 
 def _remaining_ms(deadline: float | None) -> int | None:
     if deadline is None:
@@ -147,6 +151,14 @@ class Z3Solver:
     def failed_assumptions(self) -> list[int]:
         return list(self._core)
 
+    def conflicts(self) -> int:
+        stats = self.solver.statistics()
+        names = list(stats.keys())  # a z3 Statistics object: names, then values by name
+        for key in ("sat conflicts", "conflicts"):
+            if key in names:
+                return int(stats.get_key_value(key))
+        return 0
+
 
 class PySatSolver:
     """CaDiCaL 1.9.5 (or another PySAT solver) with assumptions and a deadline.
@@ -201,6 +213,9 @@ class PySatSolver:
 
     def failed_assumptions(self) -> list[int]:
         return list(self.solver.get_core() or ())
+
+    def conflicts(self) -> int:
+        return int((self.solver.accum_stats() or {}).get("conflicts", 0))
 
     def __del__(self) -> None:
         solver = getattr(self, "solver", None)
