@@ -60,8 +60,13 @@ class MethodLoop:
     new results, one more level is instantiated (up to ``max_levels``)."""
 
     def __init__(self, method: Method, constraints: ConstraintSet | None = None,
-                 max_levels: int = DEFAULT_MAX_LEVELS) -> None:
+                 max_levels: int = DEFAULT_MAX_LEVELS,
+                 search_sample_ratio: float | None = None) -> None:
         self.method = method
+        #: PDDLStream's ``search_sample_ratio``: when given, a plan is resampled past the
+        #: fixed number of passes for up to this times the mean planning time of a plan
+        #: (the replan a failure would cost)
+        self.search_sample_ratio = search_sample_ratio
         self.name = method.name
         self.base = constraints if constraints is not None else ConstraintSet()
         self.constraints = self.base  # what the planner plans under now
@@ -138,7 +143,12 @@ class MethodLoop:
                 return Outcome(NO_PLAN[planned.status], f"no optimistic plan: {planned.reason}")
             LOG.info("plan %d: %s", run.planner_calls,
                      plan_text([(a.name, a.args) for a in planned.plan]))
-            attempt = run.refine(self.task, self.facts, planned.plan, choice=choice)
+            budget = None
+            if self.search_sample_ratio is not None:  # what a replan costs, on average
+                budget = self.search_sample_ratio * run.clock.seconds["planning"] / max(
+                    1, run.planner_calls)
+            attempt = run.refine(self.task, self.facts, planned.plan, choice=choice,
+                                 budget_s=budget)
             if attempt.failure is None:
                 return run.solved(attempt)
             limit = run.failed(attempt)
@@ -193,6 +203,7 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
            attempts: int = DEFAULT_ATTEMPTS, max_level: int = DEFAULT_MAX_LEVEL,
            constraints: ConstraintSet | None = None, fail_fast: bool = False,
            max_levels: int = DEFAULT_MAX_LEVELS, clock: PhaseClock | None = None,
+           search_sample_ratio: float | None = None,
            **planner_options: Any) -> RefinementResult:
     """Plan and refine ``loaded``; ``method`` turns each refinement failure into constraints.
     ``constraints`` (over the domain's predicates and the problem's objects) hold from the
@@ -200,8 +211,12 @@ def refine(loaded: LoadedProblem, method: Method, planner: str = "auto", *,
     made new results, one more level is instantiated (up to ``max_levels``), as PDDLStream
     raises its complexity bound: a goal five increments away needs five levels. ``clock``
     (the caller's, when it timed phases before) gets the time of each phase; the result's
-    stats carry them (:mod:`coast_z3.refine.phases`)."""
-    return run_refinement(loaded, MethodLoop(method, constraints, max_levels), planner,
+    stats carry them (:mod:`coast_z3.refine.phases`). ``search_sample_ratio`` (PDDLStream's
+    keyword): a plan is resampled past ``attempts`` passes for up to this times the mean
+    planning time per plan, as PDDLStream's adaptive algorithm weighs sampling time against
+    search time; without it the number of passes is fixed (deterministic)."""
+    return run_refinement(loaded, MethodLoop(method, constraints, max_levels,
+                                             search_sample_ratio), planner,
                           max_time=max_time, max_failures=max_failures, attempts=attempts,
                           max_level=max_level, fail_fast=fail_fast, clock=clock,
                           planner_options=planner_options)

@@ -63,12 +63,25 @@ class Samplers:
 
     def expected_cost(self, result: StreamResult) -> tuple[bool, float]:
         """COAST's stream order: streams that have failed before first, cheapest expected
-        cost (success rate x mean time) first among them; untried streams count as sure."""
+        cost (success rate x mean time) first among them; untried streams count as sure.
+        A ``StreamInfo(p_success=..., overhead=...)`` given for the stream replaces the
+        measured rate and time, as PDDLStream's stream ordering uses them: PDDLStream's
+        packing example rates its collision tests 1e-3 to 1e-1, so they run right after the
+        poses they test and before the inverse kinematics (3 s a call there) of a pose that
+        collides."""
         draws, successes, seconds = self.per_stream.get(result.stream.name, (0, 0, 0.0))
+        info = self.loaded.stream_info.get(result.stream.name)
+        prior = getattr(info, "p_success", None)
+        overhead = getattr(info, "overhead", None)
+        mean = seconds / draws if draws else 0.0
+        if overhead is not None:
+            mean = float(overhead)
+        if prior is not None:
+            return (float(prior) >= 1.0, float(prior) * mean)
         if not draws:
-            return (True, 0.0)
+            return (True, mean)
         rate = successes / draws
-        return (rate >= 1.0, rate * seconds / draws)
+        return (rate >= 1.0, rate * mean)
 
     def summary(self) -> SamplingStats:
         """What sampling did, for a result's stats (every refinement loop reports this)."""
@@ -98,6 +111,7 @@ class Samplers:
             return None
         values = [self.loaded.session.value(x) for x in inputs]
         start = time.perf_counter()
+        made = 0.0  # seconds the stream function took to build its iterator
         try:
             generator = self.generators.get(key)
             if generator is None:
@@ -110,6 +124,9 @@ class Samplers:
                              for a in sorted(fluents, key=str)]
                     generator = iter(fn(*values, fluents=facts))
                 self.generators[key] = generator
+                # ``from_fn`` / ``from_test`` / ``from_list_fn`` call the user's function
+                # right here: its time belongs to the stream's first draw
+                made = time.perf_counter() - start
             for _ in range(self.attempts):
                 if self.deadline is not None and time.monotonic() > self.deadline:
                     return None  # a generator that never yields is bounded by the budget
@@ -120,7 +137,8 @@ class Samplers:
                     # values are the step's output tuples (PDDLStream's list-fn shape)
                     self.wild_facts.extend((stream, tuple(f)) for f in batch.facts)
                     batch = list(batch.values)
-                self.record(stream, bool(batch), time.perf_counter() - drawn)
+                self.record(stream, bool(batch), time.perf_counter() - drawn + made)
+                made = 0.0
                 if batch is None:
                     batch = []
                 if not isinstance(batch, (list, tuple)):
@@ -165,35 +183,77 @@ def instance_key(loaded: LoadedProblem, plan, states, result: StreamResult,
 
 
 
+#: how many times in a row :func:`bind` draws a new output of the latest producer of a failed
+#: result before it draws one of the producer bound before it instead: the later sample may
+#: be hopeless next to the earlier one (a block placed in the middle of a small plate leaves
+#: no room for the next block's gripper, whatever pose the next block gets)
+STREAK = 3
+
+
+def _output(samplers: Samplers, result: StreamResult, key: tuple, inputs: tuple[str, ...],
+            fluents: frozenset[Atom] | None, index: int) -> tuple | None:
+    """Output ``index`` of an instance; a finite instance that has given everything starts
+    over (a grasp list tried to its end is tried again next to other samples)."""
+    outputs = samplers.first(result.stream.name, inputs, fluents, index + result.copy)
+    known = samplers.outputs.get(key, ())
+    if outputs is None and key in samplers.enumerated and len(known) > result.copy:
+        outputs = known[result.copy + index % (len(known) - result.copy)]
+    return outputs
+
+
+def _limit(samplers: Samplers, key: tuple) -> int:
+    """How often in a row an instance is redrawn: ``STREAK``, or fewer when it has given all
+    it has (a single output: never; a list of four grasps: three more)."""
+    if key not in samplers.enumerated:
+        return STREAK
+    return min(STREAK, len(samplers.outputs.get(key, ())) - 1)
+
+
 def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
           samplers: Samplers, resamples: int, budget_s: float | None = None,
           choice: dict[tuple, int] | None = None
           ) -> tuple[dict[str, str], StreamResult | None]:
     """Bind the stream plan's optimistic outputs to real values, in order. When a result
-    fails and one of its inputs was sampled in this pass, the pass is retried with that
-    instance's next output (drawn if needed): a colliding pose is a bad sample here, not yet
-    a reason to block the action. Retries stop after ``resamples`` passes or, with
-    ``budget_s`` (COAST's adaptive sampling), when that many seconds are spent (one pass at
-    least). ``choice`` (which output of each instance to use next) may persist across calls,
-    so a plan refined again continues with new samples. Returns the bindings and the result
-    that failed (None: success)."""
+    fails and some of its inputs were sampled in this pass, the pass is retried with the
+    next output of one of their producers: a colliding pose is a bad sample here, not yet a
+    reason to block the action. The producer is the one bound last in the pass (conflict-
+    directed backjumping: the samples between it and the failure had nothing to do with
+    it), unless it has been redrawn ``STREAK`` times in a row since an earlier producer
+    changed: then the one bound before it is redrawn (the earlier sample may leave no room
+    for any later one). Before, only the last input's producer was ever redrawn, in the
+    order of the test's inputs: on PDDLStream's packing example (five blocks on a small
+    plate) the block placed first was redrawn while the one placed second sat where nothing
+    fits, and every plan failed.
+
+    Retries stop after ``resamples`` passes; with ``budget_s`` (PDDLStream's
+    ``search_sample_ratio``: sampling is worth as much time as the replan it avoids), passes
+    go on after those until ``budget_s`` seconds pass without a pass getting further into
+    the stream plan than any before (five blocks on a small plate take tens of seconds of
+    collision checks, and every block placed is progress). ``choice`` (which
+    output of each instance to use next) may persist across calls, so a plan refined again
+    continues with new samples. Returns the bindings and the result that failed (None:
+    success)."""
     choice = {} if choice is None else choice
     failed: StreamResult | None = None
     bindings: dict[str, str] = {}
     cause: tuple[dict[str, str], StreamResult] | None = None  # the first failure: reported
+    streak: dict[tuple, int] = {}  # draws of an instance since an earlier producer changed
     began = time.perf_counter()
+    deepest = -1  # the furthest result a pass has reached: progress renews the budget
     for passes in itertools.count(1):
         bindings = {}
         used: dict[str, tuple] = {}  # optimistic output -> the sampler key that bound it
+        position: dict[tuple, int] = {}  # sampler key -> where in the pass it was bound
         failed = None
-        for result in ordered:
+        reached = 0
+        for reached, result in enumerate(ordered):
             key, inputs, fluents = instance_key(loaded, plan, states, result, bindings,
                                                  samplers)
-            outputs = samplers.first(result.stream.name, inputs, fluents,
-                                     choice.get(key, 0) + result.copy)
+            outputs = _output(samplers, result, key, inputs, fluents, choice.get(key, 0))
             if outputs is None or len(outputs) != len(result.outputs):
                 failed = result
                 break
+            position.setdefault(key, reached)
             for name, value in zip(result.outputs, outputs):
                 bindings[name] = loaded.session.intern(value)
                 used[name] = key
@@ -201,14 +261,22 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
             return bindings, None
         if cause is None:
             cause = (bindings, failed)
-        producers = [used[x] for x in failed.inputs if x in used]
-        if not producers:
+        if reached > deepest:
+            deepest, began = reached, time.perf_counter()
+        producers = [k for k in sorted({used[x] for x in failed.inputs if x in used},
+                                       key=position.get) if _limit(samplers, k) > 0]
+        if not producers:  # nothing sampled, or only single-output functions: no retry
             break
-        choice[producers[-1]] = choice.get(producers[-1], 0) + 1  # its next sample
+        target = next((k for k in reversed(producers)
+                       if streak.get(k, 0) < _limit(samplers, k)), producers[0])
+        choice[target] = choice.get(target, 0) + 1  # its next sample
+        streak[target] = streak.get(target, 0) + 1
+        for key, at in position.items():  # what was bound after it meets a new context
+            if at > position[target]:
+                streak[key] = 0
         samplers.discarded += 1
-        if budget_s is None and passes >= max(1, resamples):
-            break
-        if budget_s is not None and time.perf_counter() - began > budget_s:
+        if passes >= max(1, resamples) and (
+                budget_s is None or time.perf_counter() - began > budget_s):
             break
         if samplers.deadline is not None and time.monotonic() > samplers.deadline:
             break

@@ -46,6 +46,9 @@ class LoadedProblem:
     session: Session
     #: numeric init values, ``Equal(('Cost',), 1.0)``: function term over objects -> value
     numeric: dict[FunctionTerm, float] = field(default_factory=dict)
+    #: PDDLStream's ``stream_info`` (stream name -> ``StreamInfo``): its ``p_success`` and
+    #: ``overhead`` are the priors of the stream plan's order
+    stream_info: dict[str, Any] = field(default_factory=dict)
 
 
 def _atom(fact: Sequence[Any], session: Session, parameters: set[str]) -> Atom:
@@ -349,7 +352,8 @@ def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None
     domain, streams = exogenous_axioms(domain, streams, facts)
     init = frozenset(facts)
     goal = formula(problem.goal, session)
-    return LoadedProblem(domain, streams, stream_map, init, goal, session, numeric)
+    return LoadedProblem(domain, streams, stream_map, init, goal, session, numeric,
+                         dict(stream_info or {}))
 
 
 def named_problem(loaded: LoadedProblem) -> Problem:
