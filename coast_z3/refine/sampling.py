@@ -12,6 +12,7 @@ time budget.
 from __future__ import annotations
 
 import heapq
+import logging
 import itertools
 import time
 from collections.abc import Callable, Iterator
@@ -24,6 +25,8 @@ from ..streams.optimistic import StreamResult, is_rule
 from ..streams.problem import LoadedProblem
 from .replay import first_use
 from .result import SamplingStats, StreamStats
+
+LOG = logging.getLogger("coast_z3.refine")
 
 
 class Samplers:
@@ -280,6 +283,10 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
             break
         if samplers.deadline is not None and time.monotonic() > samplers.deadline:
             break
+    if failed is not None:
+        LOG.info("binding failed after %d pass(es), %.1f s since a pass last got further; "
+                 "furthest: result %d of %d, %s", passes, time.perf_counter() - began,
+                 deepest + 1, len(ordered), ordered[max(0, deepest)])
     return cause if cause is not None else (bindings, failed)
 
 
