@@ -12,8 +12,8 @@ time budget.
 from __future__ import annotations
 
 import heapq
-import logging
 import itertools
+import logging
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
