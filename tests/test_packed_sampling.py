@@ -19,7 +19,7 @@ import itertools
 
 from coast_z3 import solve
 from coast_z3.domains import toy
-from coast_z3.streams import from_fn, from_gen_fn, from_test
+from coast_z3.streams import from_fn, from_gen_fn, from_list_fn, from_test
 from coast_z3.streams.info import StreamInfo
 from coast_z3.streams.language import PDDLProblem
 
@@ -114,3 +114,50 @@ def test_search_sample_ratio_resamples_past_the_fixed_passes():
     assert budgeted.stats["refinement_failures"] == 0
     assert "search_sample_ratio" not in budgeted.stats["ignored_options"]
     assert plate_poses(budgeted) == [0.5, 1.7]
+
+
+REACH_DOMAIN = """(define (domain reach) (:requirements :strips)
+  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (Grasp ?b ?g) (Kin ?b ?p ?g ?q)
+               (AtPose ?b ?p) (Holding ?b ?g) (HandEmpty) (Contained ?b ?p ?r) (In ?b ?r))
+  (:action pick :parameters (?b ?p ?g ?q)
+    :precondition (and (Kin ?b ?p ?g ?q) (AtPose ?b ?p) (HandEmpty))
+    :effect (and (Holding ?b ?g) (not (AtPose ?b ?p)) (not (HandEmpty))))
+  (:action place :parameters (?b ?p ?g ?q ?r)
+    :precondition (and (Kin ?b ?p ?g ?q) (Holding ?b ?g) (Contained ?b ?p ?r))
+    :effect (and (AtPose ?b ?p) (HandEmpty) (In ?b ?r) (not (Holding ?b ?g)))))"""
+
+REACH_STREAMS = """(define (stream reach)
+  (:stream sample-pose :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
+    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
+  (:stream sample-grasp :inputs (?b) :domain (Block ?b) :outputs (?g)
+    :certified (Grasp ?b ?g))
+  (:stream inverse-kinematics :inputs (?b ?p ?g) :domain (and (Pose ?b ?p) (Grasp ?b ?g))
+    :outputs (?q) :certified (Kin ?b ?p ?g ?q)))"""
+
+
+def test_an_unreachable_pose_is_redrawn_when_the_grasp_list_has_nothing_else():
+    # PDDLStream's pybullet/kuka: one in four runs sampled a stove pose the arm cannot reach.
+    # The IK's last input is the grasp, a list of one: before, the grasp was "redrawn" (there
+    # is no second one, so the pass failed on the grasp stream), the pose never, and the run
+    # ended unsolvable after six refinement failures
+    stove = (5.0, 6.0)
+
+    def sample_pose(block, region):
+        yield (5.9,)  # out of the arm's reach
+        while True:
+            yield (5.2,)
+
+    def ik(block, pose, grasp):
+        return None if pose > 5.5 else (pose + 0.5,)
+
+    stream_map = {"sample-pose": from_gen_fn(sample_pose),
+                  "sample-grasp": from_list_fn(lambda block: [("top",)]),
+                  "inverse-kinematics": from_fn(ik)}
+    init = [("Block", "a"), ("Region", stove), ("Pose", "a", 0.0), ("AtPose", "a", 0.0),
+            ("HandEmpty",)]
+    problem = PDDLProblem(REACH_DOMAIN, {"a": "a"}, REACH_STREAMS, stream_map, init,
+                          ("In", "a", stove))
+    solution = solve(problem, method="incremental", planner="pysat", max_time=60)
+    assert solution.stats["status"] == "solved", solution.stats["reason"]
+    assert solution.stats["refinement_failures"] == 0
+    assert [a.args[1] for a in solution.plan if a.name == "place"] == [5.2]
