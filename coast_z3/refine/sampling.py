@@ -267,7 +267,7 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
         if reached > deepest:
             deepest, began = reached, time.perf_counter()
         producers = [k for k in sorted({used[x] for x in failed.inputs if x in used},
-                                       key=position.get) if _limit(samplers, k) > 0]
+                                       key=lambda k: position[k]) if _limit(samplers, k) > 0]
         if not producers:  # nothing sampled, or only single-output functions: no retry
             break
         target = next((k for k in reversed(producers)
