@@ -20,7 +20,7 @@ from typing import Any
 
 from ..errors import StreamFunctionError
 from ..pddl.model import Atom
-from ..streams.generator import WildOutput, get_next
+from ..streams.generator import BoundedGenerator, WildOutput, get_next
 from ..streams.optimistic import StreamResult, is_rule
 from ..streams.problem import LoadedProblem
 from .replay import first_use
@@ -207,9 +207,49 @@ def _output(samplers: Samplers, result: StreamResult, key: tuple, inputs: tuple[
 def _limit(samplers: Samplers, key: tuple) -> int:
     """How often in a row an instance is redrawn: ``STREAK``, or fewer when it has given all
     it has (a single output: never; a list of four grasps: three more)."""
+    generator = samplers.generators.get(key)
+    # a from_fn / from_list_fn that has given its list is done, though not yet marked so
+    # (the sampler marks it when asked once more)
+    if isinstance(generator, BoundedGenerator) and generator.enumerated:
+        samplers.enumerated.add(key)  # what asking once more would find (refinement reads it)
     if key not in samplers.enumerated:
         return STREAK
     return min(STREAK, len(samplers.outputs.get(key, ())) - 1)
+
+
+def _depends_on(loaded: LoadedProblem, plan, states, result: StreamResult
+                ) -> tuple[str, ...]:
+    """The objects a result's outcome depends on: its inputs and, for a fluent stream, the
+    arguments of its fluent facts where it is used (continuous_tamp/idtmp's motion collides
+    with a block placed before: that block's pose is as much to blame as the motion's ends)."""
+    if not result.stream.fluents:
+        return result.inputs
+    at = states[first_use(loaded, plan, result, states)]
+    fluent = set(result.stream.fluents)
+    return result.inputs + tuple(x for a in sorted(at, key=str) if a.predicate in fluent
+                                 for x in a.args)
+
+
+def _redrawable(samplers: Samplers, names: tuple[str, ...], used: dict[str, tuple],
+                inputs_of: dict[tuple, tuple[str, ...]], position: dict[tuple, int]
+                ) -> list[tuple]:
+    """The instances that made ``names`` and can give another output, in the order they
+    were bound; one that cannot (a single-output function: inverse kinematics of a pose)
+    stands for the instances that made its own inputs (the pose's sampler), so a motion
+    that fails between two IK configurations redraws the poses they were solved for."""
+    found: set[tuple] = set()
+    seen: set[tuple] = set()
+    stack = [used[x] for x in names if x in used]
+    while stack:
+        key = stack.pop()
+        if key in seen:
+            continue
+        seen.add(key)
+        if _limit(samplers, key) > 0:
+            found.add(key)
+        else:
+            stack.extend(used[x] for x in inputs_of.get(key, ()) if x in used)
+    return sorted(found, key=lambda k: position[k])
 
 
 def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
@@ -247,6 +287,7 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
         bindings = {}
         used: dict[str, tuple] = {}  # optimistic output -> the sampler key that bound it
         position: dict[tuple, int] = {}  # sampler key -> where in the pass it was bound
+        inputs_of: dict[tuple, tuple[str, ...]] = {}  # sampler key -> its result's inputs
         failed = None
         reached = 0
         for reached, result in enumerate(ordered):
@@ -257,6 +298,8 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
                 failed = result
                 break
             position.setdefault(key, reached)
+            if key not in inputs_of:
+                inputs_of[key] = _depends_on(loaded, plan, states, result)
             for name, value in zip(result.outputs, outputs):
                 bindings[name] = loaded.session.intern(value)
                 used[name] = key
@@ -266,12 +309,13 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
             cause = (bindings, failed)
         if reached > deepest:
             deepest, began = reached, time.perf_counter()
-        producers = [k for k in sorted({used[x] for x in failed.inputs if x in used},
-                                       key=lambda k: position[k]) if _limit(samplers, k) > 0]
-        if not producers:  # nothing sampled, or only single-output functions: no retry
+        producers = _redrawable(samplers, _depends_on(loaded, plan, states, failed), used,
+                                inputs_of, position)
+        if not producers:  # nothing sampled that could give anything else: no retry
             break
         target = next((k for k in reversed(producers)
                        if streak.get(k, 0) < _limit(samplers, k)), producers[0])
+        LOG.debug("pass %d: %s failed; redraw %s (of %s)", passes, failed, target, producers)
         choice[target] = choice.get(target, 0) + 1  # its next sample
         streak[target] = streak.get(target, 0) + 1
         for key, at in position.items():  # what was bound after it meets a new context
