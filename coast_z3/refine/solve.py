@@ -192,14 +192,14 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     else:
         chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
                   else IncrementalMethod())
-        ratio = pddlstream_kwargs.get("search_sample_ratio")
-        if ratio is not None:
+        given = pddlstream_kwargs.get("search_sample_ratio")
+        if given is not None:
             stats["ignored_options"] = [o for o in stats["ignored_options"]
                                         if o != "search_sample_ratio"]
         result = refine(loaded, chosen, name, max_time=max_time,
                         max_failures=max_refinement_failures, constraints=rules,
                         fail_fast=stream_errors == "raise", clock=clock,
-                        search_sample_ratio=None if ratio is None else float(ratio))
+                        search_sample_ratio=None if given is None else float(given))
     if result.stats is not None:
         stats.update(stats_json(result.stats))
     if "backend" in stats:  # auto: report the backend that planned
