@@ -217,6 +217,18 @@ def _random_state(task, rng, steps):
     return state
 
 
+def _one_step_from(task, state, mutexes):
+    """The ∃-step encoding of one step whose start is ``state`` (not the initial state)."""
+    encoding = Encoding(task, "exists", mutexes)
+    facts0 = encoding.initial()
+    basic0 = {encoding.steps[0].facts[f] for f in encoding.basic}
+    clauses = [c for c in facts0 if not (len(c) == 1 and abs(c[0]) in basic0)]
+    clauses += [[encoding.steps[0].facts[f] if f in state else -encoding.steps[0].facts[f]]
+                for f in encoding.basic]
+    clauses += encoding.extend()
+    return encoding, clauses
+
+
 @pytest.mark.parametrize("pair_factor,solitary_above", [(0, 10**9), (10**9, 10**9), (2, 0)],
                          ids=["chains", "pairs", "solitary"])
 @pytest.mark.parametrize("case", sorted(SMALL_CASES))
@@ -239,13 +251,7 @@ def test_every_exists_step_is_executable_in_its_order(case, pair_factor, solitar
     multi_action_steps = 0
     for trial in range(4):
         state = _random_state(task, rng, trial * 3)
-        encoding = Encoding(task, "exists", mutex_groups(task))
-        facts0 = encoding.initial()
-        basic0 = {encoding.steps[0].facts[f] for f in encoding.basic}
-        clauses = [c for c in facts0 if not (len(c) == 1 and abs(c[0]) in basic0)]
-        clauses += [[encoding.steps[0].facts[f] if f in state else -encoding.steps[0].facts[f]]
-                    for f in encoding.basic]
-        clauses += encoding.extend()
+        encoding, clauses = _one_step_from(task, state, mutex_groups(task))
         actions = encoding.steps[0].actions
         after = encoding.steps[1].facts
         with Solver(name="cadical195", bootstrap_with=clauses) as solver:
@@ -271,13 +277,7 @@ def _one_step_models(task, state, mutexes):
     """Every set of actions one ∃-step may take from ``state`` (enumerated with CaDiCaL)."""
     from pysat.solvers import Solver
 
-    encoding = Encoding(task, "exists", mutexes)
-    facts0 = encoding.initial()
-    basic0 = {encoding.steps[0].facts[f] for f in encoding.basic}
-    clauses = [c for c in facts0 if not (len(c) == 1 and abs(c[0]) in basic0)]
-    clauses += [[encoding.steps[0].facts[f] if f in state else -encoding.steps[0].facts[f]]
-                for f in encoding.basic]
-    clauses += encoding.extend()
+    encoding, clauses = _one_step_from(task, state, mutexes)
     actions = encoding.steps[0].actions
     found = set()
     with Solver(name="cadical195", bootstrap_with=clauses) as solver:
