@@ -220,6 +220,26 @@ def test_a_place_needs_room_for_a_finger_in_its_own_state(kitchen):
     assert next(streams.plan_place("right", "green", grasp, pose, fluents=crowded)) is None
 
 
+def test_every_start_pose_leaves_room_to_put_its_ingredient_back():
+    """A placement must leave a finger's room to the other ingredients; the start layout
+    must too, or an ingredient taken from a full plate can never go back to where it was
+    (Cooking 28: orange's start was 1.4 cm from its diagonal neighbour, and every sample of
+    "place orange at its start" failed)."""
+    from collections import Counter
+
+    full = next((n, seed) for n, seed in cooking.BENCHMARK
+                if max(Counter(p for _, p in cooking.task(n, seed).start).values()) == 3)
+    made = cooking.problem(*full)
+    try:
+        streams = CookingStreams(made.world, made.scene, np.random.default_rng(0),
+                                 {arm: cooking.HOME for arm in ("left", "right")})
+        state = _state(made.world)
+        for body, plate in made.scene.ingredients.items():
+            assert streams._room(body, made.world.pose(body), state), (body, plate)
+    finally:
+        made.world.close()
+
+
 # ---------------------------------------------------------------------- the loop's order
 FLUENT_DOMAIN = """(define (domain two-fluent) (:requirements :strips)
   (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (AtPose ?b ?p) (Holding ?b) (HandEmpty)

@@ -36,9 +36,12 @@ SIDES = {"left": ("plate-left", "pot-left", "table-left"),
          "right": ("plate-right", "pot-right", "table-right")}
 FRYER, STEAMER = "pot-left", "pot-right"
 INGREDIENT_COLOURS = ("red", "green", "yellow", "orange", "purple")
-#: the spots of up to three ingredients on a starting plate, from its centre (10 cm apart:
-#: room for the fingers between neighbours)
-SPOTS = ((0.0, 0.05), (0.0, -0.05), (-0.05, 0.0))
+#: the spots of up to three ingredients on a starting plate, from its centre: every two
+#: 4 cm cubes at least 3.2 cm apart (their closest points), more than the finger room a
+#: placement must leave (streams.FINGER_ROOM, 2.5 cm). The spots were 5 cm off centre, so the
+#: two diagonal neighbours were only 1.4 cm apart: an ingredient picked from there could
+#: never be put back (Cooking 28: "place orange at its start" failed on every sample)
+SPOTS = ((0.0, 0.06), (0.0, -0.06), (-0.065, 0.0))
 
 
 @dataclass(frozen=True, slots=True)
