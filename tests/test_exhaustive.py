@@ -57,9 +57,12 @@ def test_exhaustive_grows_the_roadmap_until_a_path_exists():
 def test_plan_first_cannot_guess_the_chain():
     """Why the method exists: the same problem is a refinement failure after another for a
     plan-first method (each optimistic chain needs all its samples near each other)."""
-    solution = coast_z3.solve(roadmap(0), method="incremental", max_time=30,
-                              max_refinement_failures=20)
-    assert solution.plan is None and solution.stats["refinement_failures"] >= 20
+    # the failure limit must end it, not the clock: 30 s gave only 16 failures in a CI
+    # run on a loaded machine
+    solution = coast_z3.solve(roadmap(0), method="incremental", max_time=600,
+                              max_refinement_failures=12)
+    assert solution.plan is None and solution.stats["refinement_failures"] >= 12
+    assert solution.stats["status"] != "timeout", solution.stats["reason"]
 
 
 def test_pddlstreams_incremental_algorithm_is_exhaustive():
