@@ -65,45 +65,37 @@ class StepFact(NamedTuple):
     offset: int = 0
 
 
-def conjoin(parts: Iterable[Formula[A]]) -> Formula[A]:
-    """The conjunction of ``parts``, simplified. Stops consuming ``parts`` at the first
-    ``False`` (the grounder passes generators over quantifier bindings)."""
+def _junction(parts: Iterable[Formula[A]], kind: type, absorbing: bool) -> Formula[A]:
+    """``kind`` (And or Or) of ``parts``, simplified: nested ones of the same kind are
+    flattened, the neutral constant dropped, duplicates removed; the absorbing constant
+    (False for And, True for Or) ends it at once, without consuming the rest."""
     out: list[Formula[A]] = []
     for part in parts:
-        if part is False:
-            return False
-        if part is True:
+        if part is absorbing:
+            return absorbing
+        if part is (not absorbing):
             continue
-        if type(part) is And:
+        if type(part) is kind and isinstance(part, (And, Or)):
             out.extend(part.parts)
         else:
             out.append(part)
     if not out:
-        return True
+        return not absorbing
     if len(out) == 1:
         return out[0]
     unique = tuple(dict.fromkeys(out))
-    return unique[0] if len(unique) == 1 else And(unique)
+    return unique[0] if len(unique) == 1 else kind(unique)
+
+
+def conjoin(parts: Iterable[Formula[A]]) -> Formula[A]:
+    """The conjunction of ``parts``, simplified. Stops consuming ``parts`` at the first
+    ``False`` (the grounder passes generators over quantifier bindings)."""
+    return _junction(parts, And, False)
 
 
 def disjoin(parts: Iterable[Formula[A]]) -> Formula[A]:
     """The disjunction of ``parts``, simplified; stops at the first ``True``."""
-    out: list[Formula[A]] = []
-    for part in parts:
-        if part is True:
-            return True
-        if part is False:
-            continue
-        if type(part) is Or:
-            out.extend(part.parts)
-        else:
-            out.append(part)
-    if not out:
-        return False
-    if len(out) == 1:
-        return out[0]
-    unique = tuple(dict.fromkeys(out))
-    return unique[0] if len(unique) == 1 else Or(unique)
+    return _junction(parts, Or, True)
 
 
 def negate(x: Formula[A]) -> Formula[A]:
