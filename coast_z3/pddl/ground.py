@@ -254,36 +254,34 @@ def _necessary_atoms(nnf: Condition) -> Iterator[Atom]:
                     yield inner
 
 
+def _greedy(join: Sequence[Atom], remaining: Sequence[int], bound: set[str]) -> list[int]:
+    """Join indices ``remaining`` in greedy order: next the atom sharing the most variables
+    already bound (``bound`` grows as atoms are taken; ties go to the earlier index)."""
+    left = list(remaining)
+    order: list[int] = []
+    while left:
+        best = max(left, key=lambda j: (sum(t in bound for t in join[j].args) -
+                                        0.5 * sum(t not in bound for t in join[j].args
+                                                  if t.startswith("?"))))
+        left.remove(best)
+        order.append(best)
+        bound.update(t for t in join[best].args if t.startswith("?"))
+    return order
+
+
 def _order_join(atoms: list[Atom], parameters: Sequence[TypedName]) -> tuple[Atom, ...]:
-    """Greedy join order: next the atom sharing the most variables already bound."""
+    """Greedy join order of the atoms over the parameters only."""
     params = {p.name for p in parameters}
-    remaining = [a for a in atoms if all(t in params or not t.startswith("?") for t in a.args)]
-    bound: set[str] = set()
-    ordered: list[Atom] = []
-    while remaining:
-        best = max(remaining, key=lambda a: (sum(t in bound for t in a.args) -
-                                             0.5 * sum(t not in bound for t in a.args
-                                                       if t.startswith("?"))))
-        remaining.remove(best)
-        ordered.append(best)
-        bound.update(t for t in best.args if t.startswith("?"))
-    return tuple(ordered)
+    keep = [i for i, a in enumerate(atoms)
+            if all(t in params or not t.startswith("?") for t in a.args)]
+    return tuple(atoms[i] for i in _greedy(atoms, keep, set()))
 
 
 def _order_from(first: int, join: Sequence[Atom]) -> tuple[int, ...]:
-    """Join indices starting with ``first`` (a round's new atom: few candidates), then
-    greedily the atom sharing the most variables already bound (as :func:`_order_join`)."""
+    """Join indices starting with ``first`` (a round's new atom: few candidates), then in
+    :func:`_greedy` order."""
     bound = {t for t in join[first].args if t.startswith("?")}
-    order = [first]
-    remaining = [j for j in range(len(join)) if j != first]
-    while remaining:
-        best = max(remaining, key=lambda j: (sum(t in bound for t in join[j].args) -
-                                             0.5 * sum(t not in bound for t in join[j].args
-                                                       if t.startswith("?"))))
-        remaining.remove(best)
-        order.append(best)
-        bound.update(t for t in join[best].args if t.startswith("?"))
-    return tuple(order)
+    return (first, *_greedy(join, [j for j in range(len(join)) if j != first], bound))
 
 
 def _make_schema(name: str, parameters: tuple[TypedName, ...], precondition: Condition,

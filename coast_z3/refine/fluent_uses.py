@@ -24,18 +24,11 @@ import dataclasses
 from collections.abc import Sequence
 
 from ..pddl.model import Atom
-from ..streams.optimistic import StreamResult, relied_atoms
+from ..streams.optimistic import StreamResult
 from ..streams.problem import LoadedProblem
+from .replay import relying_steps
 
 Step = tuple[str, tuple[str, ...]]
-
-
-def relying_steps(loaded: LoadedProblem, plan: Sequence[Step], result: StreamResult,
-                  states: Sequence[set[Atom]]) -> list[int]:
-    """Every step whose precondition relies on a fact ``result`` certifies."""
-    certified = set(result.certified)
-    return [step for step, (name, args) in enumerate(plan)
-            if certified.intersection(relied_atoms(loaded.domain, name, args, states[step]))]
 
 
 def split_fluent_uses(loaded: LoadedProblem, plan: Sequence[Step],
@@ -53,7 +46,7 @@ def split_fluent_uses(loaded: LoadedProblem, plan: Sequence[Step],
             continue
         if consumed.intersection(result.outputs):
             continue
-        steps = relying_steps(loaded, plan, result, states)
+        steps = list(relying_steps(loaded, plan, result, states))
         if len(steps) < 2:
             continue
         fluents = set(result.stream.fluents)

@@ -16,7 +16,7 @@ from ..streams.optimistic import StreamResult, is_rule, stream_plan
 from ..streams.problem import LoadedProblem
 from .cost import plan_cost
 from .fluent_uses import split_fluent_uses
-from .replay import check_refined, first_use, plan_states, relying_step
+from .replay import check_refined, plan_states, relying_step
 from .sampling import Samplers, bind, bind_queue
 
 
@@ -94,7 +94,7 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: Samplers,
                               cost=plan_cost(loaded, refined))
     relying = (failed.step if failed.step is not None
                else relying_step(loaded, split, failed, states))
-    step = first_use(loaded, split, failed, states)
+    step = max(0, len(plan) - 1) if relying is None else relying
     state = task.initial_state()
     for action in actions[:step]:
         state = task.apply(action, state)

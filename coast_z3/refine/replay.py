@@ -8,6 +8,8 @@ that a refined plan holds on the facts the samples certified, not on the optimis
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
+
 from ..pddl.model import Atom, FunctionTerm, Problem, TypedName
 from ..pddl.validate import validate_plan
 from ..streams.optimistic import StreamResult, relied_atoms
@@ -60,15 +62,20 @@ def check_refined(loaded: LoadedProblem, plan, ordered: list[StreamResult],
 
 
 
-def relying_step(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
-                  result: StreamResult, states: list[set[Atom]]) -> int | None:
-    """The first step whose precondition relies on a fact the result certifies (directly,
-    or through a derived predicate in the state there); None when only the goal does."""
+def relying_steps(loaded: LoadedProblem, plan: Sequence[tuple[str, tuple[str, ...]]],
+                  result: StreamResult, states: Sequence[set[Atom]]) -> Iterator[int]:
+    """The steps whose precondition relies on a fact the result certifies (directly, or
+    through a derived predicate in the state there), in plan order, lazily."""
     certified = set(result.certified)
     for step, (name, args) in enumerate(plan):
         if certified.intersection(relied_atoms(loaded.domain, name, args, states[step])):
-            return step
-    return None
+            yield step
+
+
+def relying_step(loaded: LoadedProblem, plan: Sequence[tuple[str, tuple[str, ...]]],
+                 result: StreamResult, states: Sequence[set[Atom]]) -> int | None:
+    """The first of :func:`relying_steps`; None when only the goal relies on the result."""
+    return next(relying_steps(loaded, plan, result, states), None)
 
 
 def first_use(loaded: LoadedProblem, plan: list[tuple[str, tuple[str, ...]]],
