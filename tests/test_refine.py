@@ -495,3 +495,56 @@ def test_a_fluent_result_relied_on_in_two_states_is_sampled_in_each():
     routes = {a.name: a.args[0] for a in result.plan if a.name.startswith("walk")}
     assert routes == {"walk-closed": "route-closed", "walk-open": "route-open"}, result.plan
     assert sorted(set(seen)) == ["closed", "open"]
+
+
+SPOT_DOMAIN = """(define (domain spot)
+  (:predicates (Pose ?p) (PlacePlan ?p ?c) (PickPlan ?p ?c) (At ?p) (Holding) (Closed)
+               (Open) (PlacedClosed) (PlacedOpen))
+  (:action place-closed :parameters (?p ?c)
+    :precondition (and (Pose ?p) (PlacePlan ?p ?c) (Holding) (Closed))
+    :effect (and (At ?p) (PlacedClosed) (not (Holding))))
+  (:action place-open :parameters (?p ?c)
+    :precondition (and (Pose ?p) (PlacePlan ?p ?c) (Holding) (Open))
+    :effect (and (At ?p) (PlacedOpen) (not (Holding))))
+  (:action pick :parameters (?p ?c)
+    :precondition (and (At ?p) (PickPlan ?p ?c))
+    :effect (and (Holding) (not (At ?p))))
+  (:action open-door :precondition (Closed) :effect (and (Open) (not (Closed)))))"""
+SPOT_STREAMS = """(define (stream spot)
+  (:stream sample-pose :outputs (?p) :certified (Pose ?p) :fluents (Open))
+  (:stream plan-place :inputs (?p) :domain (Pose ?p) :outputs (?c)
+    :certified (PlacePlan ?p ?c) :fluents (Open))
+  (:stream plan-pick :inputs (?p) :domain (Pose ?p) :outputs (?c)
+    :certified (PickPlan ?p ?c) :fluents (Open)))"""
+
+
+def test_a_fluent_placement_carried_by_effects_is_sampled_again_where_it_is_reused():
+    """One optimistic pose is placed at with the door closed and again with it open; the
+    open door's leaf stands on the near spots, so the second place needs a far one. The
+    pose is carried on (the place's effect, the motion streams' input): before the fix it
+    was sampled once, with the door closed, and every place motion to it with the door open
+    failed. A copy sampled in the open state replaces it from the second place on, the
+    motions to it included, and the last pick takes the copy."""
+    def sample_pose(fluents=()):
+        spot = "far" if ("open",) in fluents else "near"
+        for i in range(100):
+            yield (f"{spot}-{i}",)
+
+    def plan_place(pose, fluents=()):
+        if ("open",) in fluents and pose.startswith("near"):
+            return  # the door's leaf is in the way
+        yield (f"place-to-{pose}",)
+
+    stream_map = {"sample-pose": from_gen_fn(sample_pose),
+                  "plan-place": from_gen_fn(plan_place),
+                  "plan-pick": from_gen_fn(lambda pose, fluents=(): iter([(f"pick-{pose}",)]))}
+    p = PDDLProblem(SPOT_DOMAIN, {}, SPOT_STREAMS, stream_map, [("Closed",), ("Holding",)],
+                    ("and", ("PlacedClosed",), ("PlacedOpen",), ("Holding",)))
+    result = refine_incremental(load(p), "pysat", max_failures=5, attempts=3)
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    steps = [(a.name, *a.args) for a in result.plan if a.name != "open-door"]
+    assert steps == [("place-closed", "near-0", "place-to-near-0"),
+                     ("pick", "near-0", "pick-near-0"),
+                     ("place-open", "far-0", "place-to-far-0"),
+                     ("pick", "far-0", "pick-far-0")], result.plan
+    assert result.stats.refinement_failures == 0

@@ -7,6 +7,7 @@ skeletons of PDDLStream's ``PlanConstraints`` and the VLM-only baseline all call
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -74,7 +75,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: Samplers,
     ordered = stream_plan(loaded.domain, plan, facts, states, priority=samplers.expected_cost,
                           goal=loaded.goal)
     # a fluent result relied on in several states: one copy per state (its own outputs)
-    split, ordered = split_fluent_uses(loaded, plan, ordered, states)
+    fluent_split = split_fluent_uses(loaded, plan, ordered, states)
+    split, ordered, states = fluent_split.plan, fluent_split.ordered, fluent_split.states
     if binding_queue:  # COAST: best-first over partial bindings, within the budget
         bindings, failed = bind_queue(loaded, split, states, ordered, samplers,
                                        budget_s or 0.0, {} if choice is None else choice)
@@ -101,13 +103,15 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: Samplers,
     known = {pr.name for pr in loaded.domain.predicates}  # not a rewrite's auxiliaries
     symbolic = frozenset(task.facts[f] for f in state
                          if f not in task.derived and task.facts[f].predicate in known)
+    # learned over the plan's own objects: a copy's stand for the ones it was made from
+    objects = tuple(fluent_split.original(x) for x in failed.inputs)
     failure = RefinementFailure(
         failed.stream.name, tuple(loaded.session.value(bindings.get(x, x))
                                   for x in failed.inputs),
         step, plan[step] if plan else ("", ()), symbolic,
         f"{failed.stream.name} produced no output for {failed.inputs}", tuple(plan),
         tuple(sorted((name, loaded.session.value(obj)) for name, obj in bindings.items())),
-        relevant_state(failed, symbolic), tuple(failed.inputs))
+        relevant_state(dataclasses.replace(failed, inputs=objects), symbolic), objects)
     # the failed instance and those that made its inputs: can any of them still sample?
     producers = {o: r for r in ordered for o in r.outputs}
     involved = [failed] + [producers[x] for x in failed.inputs if x in producers]
