@@ -43,7 +43,6 @@ from dataclasses import dataclass
 from ..pddl.model import Atom
 from ..streams.optimistic import StreamResult, relied_atoms
 from ..streams.problem import LoadedProblem
-from .replay import first_use, relying_steps
 
 Step = tuple[str, tuple[str, ...]]
 
@@ -94,13 +93,31 @@ class _Splitter:
         self.copies: list[StreamResult] = []  # last: their states' objects are bound by then
         self.origin: dict[str, str] = {}
         self.orphans: set[StreamResult] = set()  # consumers no step relies on any more
+        # what each step's precondition relies on: asked for every result, and costly where
+        # derived predicates are walked in the state (PDDLStream's kitchen: 11 ms a step)
+        self.relied = [self.relied_at(step) for step in range(len(self.plan))]
+
+    def relied_at(self, step: int) -> set[Atom]:
+        name, args = self.plan[step]
+        return set(relied_atoms(self.loaded.domain, name, args, self.states[step]))
+
+    def relying(self, result: StreamResult) -> list[int]:
+        """The steps whose precondition relies on a fact ``result`` certifies."""
+        certified = set(result.certified)
+        return [step for step, relied in enumerate(self.relied)
+                if not certified.isdisjoint(relied)]
+
+    def rename_step(self, step: int, rename: Mapping[str, str]) -> None:
+        name, args = self.plan[step]
+        self.plan[step] = (name, tuple(rename.get(x, x) for x in args))
+        self.relied[step] = self.relied_at(step)
 
     def groups(self, result: StreamResult) -> list[list[int]]:
         """The steps relying on ``result``, grouped by the facts over its fluent predicates
         there (the first group is the first step's)."""
         fluents = set(result.stream.fluents)
         groups: dict[frozenset[Atom], list[int]] = {}
-        for step in relying_steps(self.loaded, self.plan, result, self.states):
+        for step in self.relying(result):
             seen = frozenset(a for a in self.states[step] if a.predicate in fluents)
             groups.setdefault(seen, []).append(step)
         return list(groups.values())
@@ -122,8 +139,7 @@ class _Splitter:
             self.copies.append(copy)
             self.remember(rename)
             for step in group:
-                name, args = self.plan[step]
-                self.plan[step] = (name, tuple(rename.get(x, x) for x in args))
+                self.rename_step(step, rename)
         return dataclasses.replace(result, step=first[0])
 
     def split_carried(self, index: int, groups: list[list[int]]) -> bool:
@@ -142,8 +158,7 @@ class _Splitter:
         for step in range(len(self.plan)):
             current = group_of.get(step, current)
             version.append(current)
-        relies = [set(relied_atoms(self.loaded.domain, name, args, self.states[step]))
-                  for step, (name, args) in enumerate(self.plan)]
+        relies = list(self.relied)
         certified = {a for r in self.ordered + self.copies for a in r.certified}
         renames: dict[int, dict[str, str]] = {}
         for k, steps in enumerate(groups[1:], start=1):
@@ -168,8 +183,7 @@ class _Splitter:
                     added.update(copy.certified)
                     consumer_copies[c, g] = full
                 rename.update(consumer_copies[c, g])
-            name, args = self.plan[step]
-            self.plan[step] = (name, tuple(rename.get(x, x) for x in args))
+            self.rename_step(step, rename)
             self.remember(rename)
             # the state after a step of version g carries the renamed outputs on
             after = self.states[step + 1]
@@ -177,6 +191,8 @@ class _Splitter:
                                      for a in after}
         for state in self.states:  # the copies' certified facts hold everywhere
             state.update(added)
+        if self.loaded.domain.axioms:  # what derived preconditions rely on reads the state
+            self.relied = [self.relied_at(step) for step in range(len(self.plan))]
         # a consumer that only renamed steps relied on is no longer needed: sampled anyway,
         # it would be asked in the plan's last state and fail there for nothing
         self.orphans.update(consumers[c] for c, _ in consumer_copies if c not in kept)
@@ -205,10 +221,17 @@ class _Splitter:
                     self.copies[index] = self.split_leaf(copy, groups)
                 elif groups:
                     self.copies[index] = dataclasses.replace(copy, step=groups[0][0])
-        if not self.copies:
-            return FluentSplit(self.plan, self.ordered, self.states, self.origin)
-        ordered = self.binding_order([r for r in self.ordered + self.copies
-                                      if r not in self.orphans])
+        ordered = [r for r in self.ordered + self.copies if r not in self.orphans]
+        # each result knows the first step relying on it: where a fluent one is sampled and
+        # where a failure is charged, asked again and again during binding; one relied on
+        # by the goal only keeps None
+        for index, result in enumerate(ordered):
+            if result.step is None:
+                steps = self.relying(result)
+                if steps:
+                    ordered[index] = dataclasses.replace(result, step=steps[0])
+        if self.copies:
+            ordered = self.binding_order(ordered)
         return FluentSplit(self.plan, ordered, self.states, self.origin)
 
     def binding_order(self, results: list[StreamResult]) -> list[StreamResult]:
@@ -221,7 +244,8 @@ class _Splitter:
             need = set(result.inputs)
             if result.stream.fluents:
                 fluents = set(result.stream.fluents)
-                at = self.states[first_use(self.loaded, self.plan, result, self.states)]
+                at = self.states[max(0, len(self.plan) - 1) if result.step is None
+                                 else result.step]
                 need.update(x for a in at if a.predicate in fluents for x in a.args)
             needs.append(need.intersection(made).difference(result.outputs))
         order: list[StreamResult] = []
