@@ -94,3 +94,40 @@ def test_an_unreachable_goal_is_unsolvable_once_every_instance_is_done():
                           init, ("In", "goal"))
     solution = coast_z3.solve(problem, method="exhaustive", max_time=60)
     assert solution.plan is None and solution.stats["status"] == "unsolvable"
+
+
+
+def test_the_instances_found_round_by_round_are_those_of_a_join_over_everything():
+    """The semi-naive growth (each round joins only through the new facts) finds the same
+    stream instances as joining every domain over all facts, for facts arriving in batches."""
+    from collections import defaultdict
+
+    from coast_z3.pddl.model import Atom
+    from coast_z3.refine.exhaustive import _Instances, _key
+    from coast_z3.streams.optimistic import join_domain
+    from coast_z3.streams.parser import parse_stream_pddl
+
+    streams = parse_stream_pddl("""(define (stream s)
+  (:stream pair :inputs (?m ?a ?b) :domain (and (Conf ?m ?a) (Conf ?m ?b)) :outputs (?t)
+    :certified (Motion ?m ?a ?t ?b))
+  (:stream next :inputs (?m) :domain (Mode ?m) :outputs (?n) :certified (Mode ?n)))""").streams
+    rng = np.random.default_rng(3)
+    index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+    instances = _Instances(streams)
+    instances.grow(index, None)
+    known: set[Atom] = set()
+    for _ in range(6):
+        batch = []
+        for _ in range(5):
+            m = f"m{rng.integers(3)}"
+            fact = (Atom("Conf", (m, f"q{rng.integers(8)}")) if rng.random() < 0.8
+                    else Atom("Mode", (m,)))
+            if fact not in known:
+                known.add(fact)
+                batch.append(fact)
+                index[fact.predicate].append(fact.args)
+        instances.grow(index, batch)
+        expected = {_key(s, {v: b[v] for v in s.inputs}) for s in streams
+                    for b in join_domain(s.domain, index)}
+        found = [_key(s, i) for s, i in instances.known]
+        assert len(found) == len(set(found)) and set(found) == expected

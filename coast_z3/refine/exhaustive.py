@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Iterator
 
 from ..errors import OptionError
 from ..pddl.ground import ground
-from ..pddl.model import Atom, Problem, TypedName
+from ..pddl.model import Atom, Problem, TypedName, bind_terms
 from ..streams.language import Action
-from ..streams.optimistic import is_rule, join_domain, rule_streams
+from ..streams.optimistic import is_rule, join_domain, join_domain_from, rule_streams
 from ..streams.parser import StreamDecl
 from .cost import plan_cost
 from .refinement import PlanRefinement
@@ -64,18 +65,22 @@ class Exhaustive:
         done: set[tuple[str, tuple[str, ...]]] = set()  # instances with nothing more to give
         declared = {p.name for p in loaded.domain.predicates}
         constants = {c.name for c in loaded.domain.constants}
-        streams = loaded.streams.streams + rule_streams(loaded.streams)
+        instances = _Instances(loaded.streams.streams + rule_streams(loaded.streams))
+        instances.grow(index, None)
         while True:
             if run.out_of_time():
                 return run.timeout()
             outcome = self._plan(run, facts, declared, constants)
             if outcome is not None:
                 return outcome
-            added = self._round(run, streams, facts, index, drawn, done)
+            new = self._round(run, instances.known, facts, drawn, done)
+            for fact in new:
+                index[fact.predicate].append(fact.args)
+            instances.grow(index, new)
             self.rounds += 1
-            LOG.info("round %d: %d new fact(s), %d fact(s) known", self.rounds, added,
-                     len(facts))
-            if not added and all(_key(s, i) in done for s, i in _instances(streams, index)):
+            LOG.info("round %d: %d new fact(s), %d fact(s) known, %d stream instance(s)",
+                     self.rounds, len(new), len(facts), len(instances.known))
+            if not new and all(_key(s, i) in done for s, i in instances.known):
                 return Outcome(RefinementStatus.UNSOLVABLE,
                                f"no plan over the {len(facts)} known facts, and every stream "
                                "instance has given all it can")
@@ -116,15 +121,13 @@ class Exhaustive:
                        f"{self.rounds} round(s) of stream evaluation",
                        PlanRefinement(symbolic, [], refined, preimage, cost=cost))
 
-    def _round(self, run: RefinementRun, streams: tuple[StreamDecl, ...], facts: set[Atom],
-               index: dict[str, list[tuple[str, ...]]],
-               drawn: dict[tuple[str, tuple[str, ...]], int],
-               done: set[tuple[str, tuple[str, ...]]]) -> int:
-        """Call every instance over the facts known at the round's start once; the number
-        of new facts."""
+    def _round(self, run: RefinementRun, instances: list[tuple[StreamDecl, dict[str, str]]],
+               facts: set[Atom], drawn: dict[tuple[str, tuple[str, ...]], int],
+               done: set[tuple[str, tuple[str, ...]]]) -> list[Atom]:
+        """Call every instance known at the round's start once; the new facts."""
         loaded = run.loaded
         new: list[Atom] = []
-        for stream, binding in list(_instances(streams, index)):
+        for stream, binding in list(instances):
             key = _key(stream, binding)
             if key in done:
                 continue
@@ -152,9 +155,7 @@ class Exhaustive:
                 if fact not in facts:
                     new.append(fact)
                     facts.add(fact)
-        for fact in new:
-            index[fact.predicate].append(fact.args)
-        return len(new)
+        return new
 
     def stats(self) -> LoopStats:
         return LoopStats(constraints_at_end=0, max_level=self.rounds)
@@ -163,12 +164,47 @@ class Exhaustive:
         return None
 
 
-def _instances(streams: tuple[StreamDecl, ...], index: dict[str, list[tuple[str, ...]]]):
-    """Every (stream, input binding) whose domain holds over the indexed facts."""
-    for stream in streams:
-        for binding in join_domain(stream.domain, index):
-            if all(v in binding for v in stream.inputs):
-                yield stream, {v: binding[v] for v in stream.inputs}
+class _Instances:
+    """Every stream instance (stream, input binding) whose domain holds over the known facts,
+    in the order they were found. Each round joins the domains only through the facts the
+    last round added (semi-naive): joining every domain over every fact again each round
+    cost PDDLStream's rmmp example 16 of its 35 s, twice a round (the rounds and the check
+    that all is done), as the sampled configurations grew."""
+
+    def __init__(self, streams: tuple[StreamDecl, ...]) -> None:
+        self.streams = streams
+        self.known: list[tuple[StreamDecl, dict[str, str]]] = []
+        self._keys: set[tuple[str, tuple[str, ...]]] = set()
+
+    def grow(self, index: dict[str, list[tuple[str, ...]]], new: list[Atom] | None) -> None:
+        """Add the instances ``new`` facts (already in ``index``) make; None: all of them."""
+        added: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+        for fact in new or ():
+            added[fact.predicate].append(fact.args)
+        for stream in self.streams:
+            bindings = (join_domain(stream.domain, index) if new is None
+                        else _through_new(stream.domain, index, added))
+            for binding in bindings:
+                if all(v in binding for v in stream.inputs):
+                    inputs = {v: binding[v] for v in stream.inputs}
+                    key = _key(stream, inputs)
+                    if key not in self._keys:
+                        self._keys.add(key)
+                        self.known.append((stream, inputs))
+
+
+def _through_new(atoms: tuple[Atom, ...], index: dict[str, list[tuple[str, ...]]],
+                 added: dict[str, list[tuple[str, ...]]]) -> Iterator[dict[str, str]]:
+    """The bindings of ``atoms`` over ``index`` in which at least one atom is a new fact
+    (``added``): each atom in turn is bound to a new fact, the rest joined over all."""
+    for i, atom in enumerate(atoms):
+        rest = [a for j, a in enumerate(atoms) if j != i]
+        for args in added.get(atom.predicate, ()):
+            if len(args) != len(atom.args):
+                continue
+            start = bind_terms(atom.args, args, {})
+            if start is not None:
+                yield from join_domain_from(rest, index, start)
 
 
 def _key(stream: StreamDecl, binding: dict[str, str]) -> tuple[str, tuple[str, ...]]:

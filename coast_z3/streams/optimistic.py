@@ -91,6 +91,12 @@ def join_domain(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]]
     return _bindings(list(atoms), index, {})
 
 
+def join_domain_from(atoms: Sequence[Atom], index: dict[str, list[tuple[str, ...]]],
+                     binding: dict[str, str]) -> Iterator[dict[str, str]]:
+    """:func:`join_domain` extending ``binding`` (variables already bound)."""
+    return _bindings(list(atoms), index, binding)
+
+
 #: the name prefix of a ``:rule`` treated as a stream: a test that always holds (no Python
 #: function to call; a colon never appears in a PDDL name, so nothing collides with it)
 RULE = ":rule-"
