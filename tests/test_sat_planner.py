@@ -354,3 +354,45 @@ def test_the_deadline_holds_while_the_encoding_is_built():
     late = planner.solve(task, deadline=time.monotonic() - 1.0)
     assert late.status is PlanStatus.TIMEOUT and "encoding" in late.reason
     assert planner.solve(task).status is PlanStatus.SOLVED
+
+
+def _transitions(task, semantics, mutexes, shift, start_symmetry_at=None):
+    """Every clause and step variable of 9 transitions, goals asked between them as the
+    planner does (they allocate variables between the steps)."""
+    encoding = Encoding(task, semantics, mutexes)
+    encoding.shift_steps = shift
+    out = [encoding.initial()]
+    for t in range(9):
+        if t == start_symmetry_at:
+            out.append(encoding.start_symmetry())
+        out.append(encoding.extend())
+        out.append(encoding.goal(t + 1)[1])
+    return out, encoding.steps, encoding._nonempty, encoding.vars.count
+
+
+@pytest.mark.parametrize("semantics", ENCODINGS)
+@pytest.mark.parametrize("case", ["shelf", "gripper", "doors"])
+@pytest.mark.parametrize("start_symmetry_at", [None, 0, 4])
+def test_a_shifted_transition_is_the_encoded_one(semantics, case, start_symmetry_at):
+    """Transitions made by shifting a checked one (Encoding.extend) are the very clauses and
+    variables encoding each one from the task gives, symmetry clauses switched on before
+    the first step or midway included."""
+    from coast_z3.domains import classical
+    from coast_z3.pddl.invariants import mutex_groups
+
+    if case == "doors":
+        domain = parse_domain(DOORS)
+        task = ground(domain, parse_problem(DOORS_PROBLEM, domain))
+    else:
+        domain = parse_domain(classical.domain_text(case))
+        text = classical.shelf(5, 1) if case == "shelf" else classical.gripper(3)
+        task = ground(domain, parse_problem(text, domain))
+    mutexes = mutex_groups(task)
+    shifted = _transitions(task, semantics, mutexes, True, start_symmetry_at)
+    encoded = _transitions(task, semantics, mutexes, False, start_symmetry_at)
+    assert shifted == encoded
+    encoding = Encoding(task, semantics, mutexes)
+    encoding.initial()
+    for _ in range(5):
+        encoding.extend()
+    assert encoding._template is not None and encoding._template.valid  # it was used

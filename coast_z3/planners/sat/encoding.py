@@ -30,9 +30,11 @@ facts that no basic fact influences are constants, computed once.
 
 from __future__ import annotations
 
+import gc
 import time
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from ...pddl.task import GroundTask
@@ -63,6 +65,44 @@ class Vars:
         start = self.count + 1
         self.count += n
         return list(range(start, start + n))
+
+
+@dataclass(slots=True)
+class StepTemplate:
+    """One transition's clauses, flattened (``offsets``: where each clause starts), with the
+    variables it made (its actions, the facts after it, its "some action" literal) and
+    whether the next transition was checked to be these clauses shifted (``valid``)."""
+
+    t: int
+    flat: list[int]
+    offsets: list[int]
+    actions: tuple[int, ...]
+    facts: tuple[int, ...]
+    nonempty: int
+    symmetry: bool
+    valid: bool = False
+
+
+@contextmanager
+def _no_cyclic_gc() -> Iterator[None]:
+    """The cyclic garbage collector off while a step's clauses are made: a list per clause,
+    hundreds of thousands at once, made it walk the whole heap again and again (PDDLStream's
+    kitchen, a heap of a million ground facts: 0.25 s of a step's 0.27 s). Lists of ints
+    make no cycles; the collector is switched back on as it was."""
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _flatten(clauses: list[Clause]) -> tuple[list[int], list[int]]:
+    offsets = [0]
+    for clause in clauses:
+        offsets.append(offsets[-1] + len(clause))
+    return [lit for clause in clauses for lit in clause], offsets
 
 
 class EncodingTimeout(TimeoutError):
@@ -141,6 +181,8 @@ class Encoding:
     #: 10.8k x 10.8k pairs on the Shelf, 40 s of set updates for a result known in advance.
     #: Below it the exact analysis stays, on which the planner table was tuned (tests set 0)
     solitary_above = 200_000
+    #: make a transition by shifting a checked one (see extend); False: encode each (tests)
+    shift_steps = True
 
     def __init__(self, task: GroundTask, semantics: str = "exists",
                  mutexes: Iterable[Sequence[int]] = (), symmetry: bool = True,
@@ -168,6 +210,9 @@ class Encoding:
         self._inverse: list[tuple[int, int]] | None = None
         self._nonempty: list[int] = []  # per step: "some action is taken at this step"
         self.symmetry_started = False  # are the clauses made (start_symmetry)?
+        #: per transition: the variables it allocated, [start, end)
+        self._blocks: list[tuple[int, int]] = []
+        self._template: StepTemplate | None = None  # see extend
 
     @property
     def exactly_one(self) -> list[tuple[int, ...]]:
@@ -599,7 +644,87 @@ class Encoding:
         return clauses
 
     def extend(self) -> list[Clause]:
-        """Clauses of one more transition: actions at the current last step, facts after it."""
+        """Clauses of one more transition: actions at the current last step, facts after it.
+
+        Every transition is the same clauses over shifted variables, so once one step's
+        clauses have been checked to be the previous step's shifted (:class:`_StepTemplate`),
+        the next steps are made by shifting instead of encoding again: encoding was most of
+        the SAT phase on large tasks (PDDLStream's kitchen: 4.0 s of 7.5 s, 15 steps)."""
+        t = len(self.steps) - 1
+        template = self._template
+        if template is not None and template.valid and template.symmetry == self.symmetry_started \
+                and self.shift_steps:
+            return self._extend_from(template, t)
+        start = self.vars.count + 1
+        nonempty = len(self._nonempty)
+        with _no_cyclic_gc():
+            clauses = self._encode_transition()
+        self._blocks.append((start, self.vars.count + 1))
+        self._learn(t, clauses, self._nonempty[-1] if len(self._nonempty) > nonempty else 0)
+        return clauses
+
+    def _learn(self, t: int, clauses: list[Clause], nonempty: int) -> None:
+        """Check step ``t``'s clauses against the template of step ``t - 1`` (valid when
+        they are its shift), or make them the template to check the next step against."""
+        if t < 1:  # the first transition reads the initial layer, laid out differently
+            return
+        flat, offsets = _flatten(clauses)
+        candidate = StepTemplate(t, flat, offsets, self.steps[t].actions,
+                                 self.steps[t + 1].facts, nonempty, self.symmetry_started)
+        old = self._template
+        if old is not None and old.t == t - 1 and old.symmetry == self.symmetry_started \
+                and old.offsets == offsets:
+            mapped = self._shift(old, t, self._blocks[t][0])
+            if mapped is not None and mapped(old.flat) == flat \
+                    and mapped(old.actions) == list(candidate.actions) \
+                    and mapped(old.facts) == list(candidate.facts) \
+                    and mapped([old.nonempty]) == [nonempty]:
+                old.valid = True
+                return
+        self._template = candidate
+
+    def _shift(self, template: StepTemplate, t: int, start: int):
+        """The variable renaming that takes the template's transition to step ``t``'s, its
+        own block starting at ``start``: the previous transition's variables (the facts at
+        the step, its actions) and the template's own ones each move by a constant; the
+        session's global variables stay. None when the previous blocks differ in size."""
+        p0, p1 = self._blocks[template.t - 1]
+        q0, q1 = self._blocks[t - 1]
+        if p1 - p0 != q1 - q0:
+            return None
+        c0, c1 = self._blocks[template.t]
+        lo, hi = p0, c1
+        delta = [0] * (hi - lo)  # by variable from lo: how far it moves
+        delta[0:p1 - p0] = [q0 - p0] * (p1 - p0)
+        delta[c0 - lo:c1 - lo] = [start - c0] * (c1 - c0)
+
+        def mapped(lits: Sequence[int]) -> list[int]:
+            return [x + delta[x - lo] if lo <= x < hi
+                    else (x - delta[-x - lo] if lo <= -x < hi else x) for x in lits]
+
+        return mapped
+
+    def _extend_from(self, template: StepTemplate, t: int) -> list[Clause]:
+        start = self.vars.count + 1
+        mapped = self._shift(template, t, start)
+        if mapped is None:  # cannot happen while steps stay alike; encode, and check again
+            template.valid = False
+            return self.extend()
+        c0, c1 = self._blocks[template.t]
+        self.vars.count += c1 - c0
+        self._blocks.append((start, self.vars.count + 1))
+        before = self.steps[t].facts
+        self.steps[t] = StepVariables(before, tuple(mapped(template.actions)))
+        self.steps.append(StepVariables(tuple(mapped(template.facts)), ()))
+        if template.nonempty:
+            self._nonempty.extend(mapped([template.nonempty]))
+        offsets = template.offsets
+        with _no_cyclic_gc():
+            flat = mapped(template.flat)
+            return [flat[a:b] for a, b in zip(offsets, offsets[1:])]
+
+    def _encode_transition(self) -> list[Clause]:
+        """:meth:`extend`'s clauses, encoded from the task."""
         task = self.task
         t = len(self.steps) - 1
         before = self.steps[t].facts
