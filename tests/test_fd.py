@@ -128,3 +128,28 @@ def test_solve_lifted_reads_the_plan_without_a_ground_task():
     same = FastDownwardPlanner().solve(ground(domain, problem))
     assert [(a.name, a.args) for a in same.plan] == list(lifted.steps)
     assert validate_plan(domain, problem, list(lifted.steps)).valid
+
+
+def test_learned_blocks_stay_one_literal_for_fast_downward():
+    """Ground state-action blocks (what the refinement loop learns) on one action become one
+    derived predicate over its parameters, not a negated conjunction each: Fast Downward's
+    translator multiplied those out (four 7-literal blocks: 7^4 action copies, 11.5 s of
+    translation on PDDLStream's idtmp). The plans still keep every block."""
+    domain, problem = shelf(5, 0)
+    task = ground(domain, problem)
+    plain = create_planner("fd-lama").solve(task)
+    assert plain.status is PlanStatus.SOLVED
+    c = ConstraintBuilder(domain, problem)
+    state = [a for a in problem.init if a.predicate in ("on", "free")][:6]
+    picks = [a for a in task.actions if a.name == "pick"][:4]
+    for i, action in enumerate(picks):
+        c.forbid(c.action(action.name, *action.args),
+                 when=c.all_of(*(c.fact(a.predicate, *a.args) for a in state)), id=f"b{i}")
+    cs = c.build()
+    compiled, _ = compile_to_pddl(cs, domain, problem)
+    added = {p.name for p in compiled.predicates} - {p.name for p in domain.predicates}
+    assert added == {"coast-forbidden-pick"}
+    result = create_planner("fd-lama").solve(task, cs)
+    assert result.status is PlanStatus.SOLVED, result.reason
+    assert validate_plan(domain, problem, result.plan).valid
+    assert violations(cs, task, result.plan) == []

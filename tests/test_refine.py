@@ -548,3 +548,35 @@ def test_a_fluent_placement_carried_by_effects_is_sampled_again_where_it_is_reus
                      ("place-open", "far-0", "place-to-far-0"),
                      ("pick", "far-0", "pick-far-0")], result.plan
     assert result.stats.refinement_failures == 0
+
+
+REACH_DOMAIN = """(define (domain reach)
+  (:predicates (Pose ?p) (Conf ?q) (Kin ?p ?q) (Free ?q) (AtConf ?q) (Done))
+  (:action move :parameters (?q) :precondition (Free ?q) :effect (AtConf ?q))
+  (:action grab :parameters (?p ?q) :precondition (and (Kin ?p ?q) (AtConf ?q))
+    :effect (Done)))"""
+REACH_STREAMS = """(define (stream reach)
+  (:stream sample-pose :outputs (?p) :certified (Pose ?p))
+  (:stream ik :inputs (?p) :domain (Pose ?p) :outputs (?q)
+    :certified (and (Kin ?p ?q) (Conf ?q)))
+  (:stream free :inputs (?q) :domain (Conf ?q) :fluents (AtConf) :certified (Free ?q)))"""
+
+
+def test_blocks_over_every_optimistic_object_get_fresh_samples_not_unsolvable():
+    """The pose's first two samples give configurations no free motion reaches (a fluent
+    test over the configuration only, as PDDLStream's idtmp has between two placements'
+    configurations). The failure blocks the one optimistic configuration; no plan is left,
+    and nothing behind the failed test can be redrawn directly (inverse kinematics is a
+    function), so before the fix the loop ended "unsolvable". The pose behind it gets a
+    fresh optimistic output, whose samples continue the generator."""
+    def poses():
+        for i in range(100):
+            yield (float(i),)
+
+    p = PDDLProblem(REACH_DOMAIN, {}, REACH_STREAMS,
+                    {"sample-pose": from_gen_fn(poses), "ik": from_fn(lambda p: (p + 0.5,)),
+                     "free": from_test(lambda q, fluents=(): q > 2.0)}, [], ("Done",))
+    result = refine_incremental(load(p), "pysat", max_failures=20, attempts=2)
+    assert result.status is RefinementStatus.SOLVED, result.reason
+    assert [a.args for a in result.plan] == [(2.5,), (2.0, 2.5)]
+    assert result.stats.strategy.fresh_copies == 1

@@ -4,7 +4,10 @@ The result is a new :class:`Domain` and :class:`Problem` built on the parsed mod
 editing PDDL text:
 
 * ``forbid(a(args), when=c)`` adds ``(not (and <pattern equalities> c'))`` to the precondition
-  of ``a``, with the pattern's variables renamed to ``a``'s parameters;
+  of ``a``, with the pattern's variables renamed to ``a``'s parameters; ground blocks (every
+  argument given, ``c`` a conjunction of ground facts: what the refinement loop learns) are
+  gathered per action into one derived ``(coast-forbidden-a <a's parameters>)``, required
+  false (see the comment in :func:`compile_to_pddl`);
 * ``never(c)`` (and ``always(c)`` as ``never(not c)``) adds a derived predicate
   ``(coast-violates-<id>)`` defined as ``(exists (<free variables>) c)`` and requires it false
   before every action and in the goal. Every state of a plan is either the state before some
@@ -55,6 +58,7 @@ from .model import (
 )
 
 VIOLATES = "coast-violates-"
+FORBIDDEN = "coast-forbidden-"
 EXTRA_REQUIREMENTS = (":negative-preconditions", ":equality", ":disjunctive-preconditions",
                       ":existential-preconditions", ":universal-preconditions",
                       ":derived-predicates")
@@ -130,6 +134,24 @@ def move_to_constants(domain: Domain, problem: Problem, names: set[str],
             replace(problem, objects=tuple(o for o in problem.objects if o not in moved)))
 
 
+def _ground_block(c: Forbid) -> bool:
+    """Is ``c`` a ground state-action block: every action argument a constant, the state a
+    conjunction of ground facts and negated ground facts?"""
+    if any(t is None or t.startswith("?") for t in c.action.args):
+        return False
+    stack = [] if c.when is None else [c.when]
+    while stack:
+        cond = stack.pop()
+        if isinstance(cond, AndCond):
+            stack.extend(cond.items)
+        elif isinstance(cond, NotCond) and isinstance(cond.body, FactCond):
+            stack.append(cond.body)
+        elif not (isinstance(cond, FactCond)
+                  and not any(a.startswith("?") for a in cond.args)):
+            return False
+    return True
+
+
 def _pddl_name(constraint_id: str) -> str:
     return VIOLATES + re.sub(r"[^a-z0-9_-]+", "-", constraint_id.lower())
 
@@ -142,6 +164,7 @@ def compile_to_pddl(constraints: ConstraintSet, domain: Domain,
     axioms: list[Axiom] = []
     goal_extra: list[Condition] = []
     source = constraints.source
+    forbidden: dict[str, list[Condition]] = {}  # action -> the guards of its forbids
 
     def fail(c, message: str) -> ConstraintError:
         return ConstraintError(f"constraint {c.id}: {message}", filename=source, line=c.line)
@@ -173,7 +196,12 @@ def compile_to_pddl(constraints: ConstraintSet, domain: Domain,
                                             where))
                 except ConstraintError as error:
                     raise fail(c, error.message.split(": ", 1)[1]) from None
-            extra_pre[action.name].append(Not(And(tuple(guard))) if guard else Falsity())
+            if not guard:
+                extra_pre[action.name].append(Falsity())
+            elif _ground_block(c):
+                forbidden.setdefault(action.name, []).append(And(tuple(guard)))
+            else:
+                extra_pre[action.name].append(Not(And(tuple(guard))))
         elif isinstance(c, (Never, Always)):
             renamer = _Renamer(f"v{len(axioms)}x")
             names = {v.name: renamer.fresh(v.name) for v in c.variables}
@@ -195,6 +223,22 @@ def compile_to_pddl(constraints: ConstraintSet, domain: Domain,
         else:
             raise fail(c, f"{c.kind} constraints have no PDDL form; use the z3 or pysat "
                        "planner")
+    # the ground blocks of one action (a learned state-action block: every argument given,
+    # the state a conjunction of ground facts): one derived predicate over its parameters,
+    # true when one of them holds, required false. Why: Fast Downward's translator
+    # multiplies negated conjunctions out into one action per combination, and four learned
+    # blocks on move (7 literals each) made 7^4 copies: 11.5 s of translation for a
+    # 65-state search (PDDLStream's idtmp; now 0.02 s). Not for the other forbids: on
+    # Cooking's reference file (variables, quantified states) the derived form kept the
+    # translator busy for minutes where the inline one takes seconds
+    for name, guards in forbidden.items():
+        action = domain.action(name)
+        assert action is not None
+        head = f"{FORBIDDEN}{name}"
+        predicates.append(Predicate(head, action.parameters))
+        axioms.append(Axiom(head, action.parameters,
+                            guards[0] if len(guards) == 1 else Or(tuple(guards))))
+        extra_pre[name].append(Not(Atom(head, tuple(p.name for p in action.parameters))))
     # objects the constraints name must be domain constants (a domain cannot see the
     # problem's objects), so they move from the problem's :objects to the domain's :constants
     named: set[str] = set()

@@ -48,6 +48,9 @@ from .runner import (
     run_refinement,
 )
 
+#: optimistic output sets one stream instance may get (see MethodLoop._fresh_copies)
+MAX_COPIES = 3
+
 __all__ = ["MethodLoop", "RefinementFailure", "RefinementResult", "refine",
            "refine_incremental"]
 
@@ -75,11 +78,59 @@ class MethodLoop:
         self.known_false: frozenset[Atom] = frozenset()
         self.restarts = 0
         self.raised_level: int | None = None
+        #: optimistic output sets per stream instance (one unless a fresh copy was given)
+        self.copies: dict[tuple[str, tuple[str, ...]], int] = {}
+        #: the sampled instances behind the failures since the last fresh copies
+        self.behind_failures: set[tuple[str, tuple[str, ...]]] = set()
+        self.fresh_copies = 0
 
     def _instantiate(self, run: RefinementRun) -> None:
         """The optimistic task at ``self.level`` without the facts known false."""
         _, self.facts, self.task = run.optimistic(self.level, names=self.names,
-                                                  exclude=self.known_false)
+                                                  exclude=self.known_false,
+                                                  copies=self.copies)
+
+    def _note_samplers(self, run: RefinementRun, attempt) -> None:
+        """Remember the instances that can still give new samples behind a failure: the
+        failed one and, through what cannot (a fluent stream, a function or a list that has
+        given all: inverse kinematics, a collision-free motion), the instances that made its
+        inputs (the placement the configuration was solved for)."""
+        producers = {o: r for r in attempt.ordered for o in r.outputs}
+        samplers = run.samplers
+        stack, seen = [attempt.failed], set()
+        while stack:
+            result = stack.pop()
+            if result is None or id(result) in seen:
+                continue
+            seen.add(id(result))
+            inputs = tuple(attempt.origin.get(x, x) for x in result.inputs)
+            fresh = (result.stream.outputs and not result.stream.fluents
+                     # over optimistic inputs: the instances that made them first
+                     and not any(run.loaded.session.is_optimistic(x) for x in inputs)
+                     and samplers.key(result.stream.name, inputs, None)
+                     not in samplers.enumerated)
+            if fresh:
+                self.behind_failures.add((result.stream.name, inputs))
+            else:
+                stack.extend(producers.get(x) for x in result.inputs)
+
+    def _fresh_copies(self, run: RefinementRun) -> bool:
+        """Give each instance behind the failures one more optimistic output set (up to
+        ``MAX_COPIES``); True when one got it. Why: the learned blocks are on optimistic
+        objects, and once they cover every plan over the objects there are, no plan is left
+        however deep the instantiation goes (PDDLStream's idtmp: four blocked motions
+        between the four placements' configurations, then "unsolvable"); a fresh
+        placement is sampled anew and its motions are not blocked."""
+        grown = False
+        for key in sorted(self.behind_failures):
+            if self.copies.get(key, 1) < MAX_COPIES:
+                self.copies[key] = self.copies.get(key, 1) + 1
+                grown = True
+        self.behind_failures.clear()
+        if grown:
+            self.fresh_copies += 1
+            self._instantiate(run)
+        return grown
 
     def prepare(self, run: RefinementRun) -> None:
         self.level = run.max_level
@@ -89,7 +140,7 @@ class MethodLoop:
 
     def stats(self) -> LoopStats:
         return LoopStats(len(self.constraints.constraints), self.restarts, self.raised_level,
-                         len(self.known_false))
+                         len(self.known_false), self.fresh_copies)
 
     def feedback_stats(self) -> FeedbackStats | None:
         return self.method.feedback_stats()
@@ -134,6 +185,8 @@ class MethodLoop:
                     self.restarts += 1
                     retryable = False
                     continue
+                if unsolvable and self._fresh_copies(run):
+                    continue  # fresh samples for what failed: plans the blocks do not cover
                 if unsolvable and self.level < self.max_levels and \
                         any(r.level == self.level - 1 for r in self.facts.results):
                     self.level += 1  # the instantiation was cut at its level bound: go deeper
@@ -152,6 +205,7 @@ class MethodLoop:
             if attempt.failure is None:
                 return run.solved(attempt)
             limit = run.failed(attempt)
+            self._note_samplers(run, attempt)
             retryable = retryable or attempt.retryable
             plan = attempt.symbolic
             step = attempt.failure.step

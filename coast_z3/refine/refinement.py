@@ -8,6 +8,7 @@ skeletons of PDDLStream's ``PlanConstraints`` and the VLM-only baseline all call
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,6 +59,8 @@ class PlanRefinement:
     cost: float | None = None
     retryable: bool = False  # more samples could still change the outcome
     goal_only: bool = False  # only the goal, no step's precondition, relies on ``failed``
+    #: a per-state copy's object -> the plan's own (refine.fluent_uses); others: themselves
+    origin: Mapping[str, str] = field(default_factory=dict)
 
 
 
@@ -119,7 +122,7 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: Samplers,
         r.stream.name, tuple(bindings.get(x, x) for x in r.inputs), None)
         not in samplers.enumerated for r in involved)
     return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable,
-                          goal_only=relying is None)
+                          goal_only=relying is None, origin=dict(fluent_split.origin))
 
 
 

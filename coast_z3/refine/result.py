@@ -97,6 +97,8 @@ class LoopStats:
     restarts: int = 0  # back to the given constraints after the learned blocks left no plan
     max_level: int | None = None  # the instantiation level, when the loop had to raise it
     facts_known_false: int = 0  # certified facts a test refuted on real values
+    #: fresh optimistic outputs given to sampled instances after the blocks left no plan
+    fresh_copies: int = 0
 
 
 @dataclass(frozen=True, slots=True)

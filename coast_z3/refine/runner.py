@@ -102,13 +102,14 @@ class RefinementRun:
         self.optimistic_results = 0
 
     def optimistic(self, level: int, *, names: dict | None = None,
-                   exclude: frozenset[Atom] = frozenset()
+                   exclude: frozenset[Atom] = frozenset(), copies: dict | None = None
                    ) -> tuple[Problem, OptimisticFacts, GroundTask]:
-        """The optimistic problem at ``level`` without the ``exclude``d facts, and its
-        ground task (each replan that changes either pays this again)."""
+        """The optimistic problem at ``level`` without the ``exclude``d facts (``copies``:
+        optimistic output sets per instance), and its ground task (each replan that changes
+        either pays this again)."""
         with self.clock.phase("instantiation"):
-            problem, facts = optimistic_problem(self.loaded, level, names=names,
-                                                exclude=exclude)
+            problem, facts = optimistic_problem(self.loaded, level, copies=copies,
+                                                names=names, exclude=exclude)
         with self.clock.phase("grounding"):
             return problem, facts, ground(self.loaded.domain, problem, deadline=self.deadline)
 
