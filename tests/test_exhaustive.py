@@ -131,3 +131,24 @@ def test_the_instances_found_round_by_round_are_those_of_a_join_over_everything(
                     for b in join_domain(s.domain, index)}
         found = [_key(s, i) for s, i in instances.known]
         assert len(found) == len(set(found)) and set(found) == expected
+
+
+def test_growing_the_instances_stops_at_the_deadline():
+    """A round's join can take seconds (rmmp's 26th: 7k new facts, 12 s past the script's
+    limit); it checks the deadline and says it was cut short."""
+    from collections import defaultdict
+
+    from coast_z3.pddl.model import Atom
+    from coast_z3.refine.exhaustive import _Instances
+    from coast_z3.streams.parser import parse_stream_pddl
+
+    streams = parse_stream_pddl("""(define (stream s)
+  (:stream pair :inputs (?a ?b) :domain (and (Conf ?a) (Conf ?b)) :outputs (?t)
+    :certified (Motion ?a ?t ?b)))""").streams
+    index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+    facts = [Atom("Conf", (f"q{i}",)) for i in range(100)]
+    for fact in facts:
+        index["Conf"].append(fact.args)
+    instances = _Instances(streams)
+    assert not instances.grow(index, facts, out_of_time=lambda: True)
+    assert instances.grow(index, facts) and len(instances.known) == 100 * 100

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from ..errors import OptionError
 from ..pddl.ground import ground
@@ -76,7 +76,8 @@ class Exhaustive:
             new = self._round(run, instances.known, facts, drawn, done)
             for fact in new:
                 index[fact.predicate].append(fact.args)
-            instances.grow(index, new)
+            if not instances.grow(index, new, run.out_of_time):
+                return run.timeout()
             self.rounds += 1
             LOG.info("round %d: %d new fact(s), %d fact(s) known, %d stream instance(s)",
                      self.rounds, len(new), len(facts), len(instances.known))
@@ -176,21 +177,27 @@ class _Instances:
         self.known: list[tuple[StreamDecl, dict[str, str]]] = []
         self._keys: set[tuple[str, tuple[str, ...]]] = set()
 
-    def grow(self, index: dict[str, list[tuple[str, ...]]], new: list[Atom] | None) -> None:
-        """Add the instances ``new`` facts (already in ``index``) make; None: all of them."""
+    def grow(self, index: dict[str, list[tuple[str, ...]]], new: list[Atom] | None,
+             out_of_time: Callable[[], bool] = lambda: False) -> bool:
+        """Add the instances ``new`` facts (already in ``index``) make; None: all of them.
+        False when ``out_of_time`` cut it short (the run must end then: what was not joined
+        is not joined again). rmmp's 26th round joined 7k new facts for 12 s past its limit."""
         added: dict[str, list[tuple[str, ...]]] = defaultdict(list)
         for fact in new or ():
             added[fact.predicate].append(fact.args)
         for stream in self.streams:
             bindings = (join_domain(stream.domain, index) if new is None
                         else _through_new(stream.domain, index, added))
-            for binding in bindings:
+            for count, binding in enumerate(bindings):
+                if count % 1000 == 999 and out_of_time():
+                    return False
                 if all(v in binding for v in stream.inputs):
                     inputs = {v: binding[v] for v in stream.inputs}
                     key = _key(stream, inputs)
                     if key not in self._keys:
                         self._keys.add(key)
                         self.known.append((stream, inputs))
+        return True
 
 
 def _through_new(atoms: tuple[Atom, ...], index: dict[str, list[tuple[str, ...]]],
