@@ -120,8 +120,8 @@ def test_the_instances_found_round_by_round_are_those_of_a_join_over_everything(
         batch = []
         for _ in range(5):
             m = f"m{rng.integers(3)}"
-            fact = (Atom("Conf", (m, f"q{rng.integers(8)}")) if rng.random() < 0.8
-                    else Atom("Mode", (m,)))
+            fact = (Atom("conf", (m, f"q{rng.integers(8)}")) if rng.random() < 0.8
+                    else Atom("mode", (m,)))
             if fact not in known:
                 known.add(fact)
                 batch.append(fact)
@@ -131,6 +131,7 @@ def test_the_instances_found_round_by_round_are_those_of_a_join_over_everything(
                     for b in join_domain(s.domain, index)}
         found = [_key(s, i) for s, i in instances.known]
         assert len(found) == len(set(found)) and set(found) == expected
+    assert len(expected) > 20  # the batches made pairs and successors
 
 
 def test_growing_the_instances_stops_at_the_deadline():
@@ -146,9 +147,9 @@ def test_growing_the_instances_stops_at_the_deadline():
   (:stream pair :inputs (?a ?b) :domain (and (Conf ?a) (Conf ?b)) :outputs (?t)
     :certified (Motion ?a ?t ?b)))""").streams
     index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
-    facts = [Atom("Conf", (f"q{i}",)) for i in range(100)]
+    facts = [Atom("conf", (f"q{i}",)) for i in range(100)]
     for fact in facts:
-        index["Conf"].append(fact.args)
+        index["conf"].append(fact.args)
     instances = _Instances(streams)
     assert not instances.grow(index, facts, out_of_time=lambda: True)
     assert instances.grow(index, facts) and len(instances.known) == 100 * 100
