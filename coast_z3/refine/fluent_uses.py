@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from ..pddl.model import Atom
 from ..streams.optimistic import StreamResult, relied_atoms
 from ..streams.problem import LoadedProblem
+from .sampling import depends_on
 
 Step = tuple[str, tuple[str, ...]]
 
@@ -215,12 +216,10 @@ class _Splitter:
                 self.split_carried(index, groups)
         # the consumers' copies (no state yet) are leaves, relied on in states of their own
         for index, copy in enumerate(self.copies):  # grows meanwhile: its new ones have one
-            if copy.step is None:
+            if copy.step is None and copy.stream.fluents:
                 groups = self.groups(copy)
-                if len(groups) >= 2 and copy.stream.fluents:
+                if len(groups) >= 2:
                     self.copies[index] = self.split_leaf(copy, groups)
-                elif groups:
-                    self.copies[index] = dataclasses.replace(copy, step=groups[0][0])
         ordered = [r for r in self.ordered + self.copies if r not in self.orphans]
         # each result knows the first step relying on it: where a fluent one is sampled and
         # where a failure is charged, asked again and again during binding; one relied on
@@ -239,15 +238,8 @@ class _Splitter:
         for a fluent one, the objects of its state's fluent facts) before it, keeping the
         given order where that allows: a renamed state reads copies made last."""
         made = {o for r in results for o in r.outputs}
-        needs: list[set[str]] = []
-        for result in results:
-            need = set(result.inputs)
-            if result.stream.fluents:
-                fluents = set(result.stream.fluents)
-                at = self.states[max(0, len(self.plan) - 1) if result.step is None
-                                 else result.step]
-                need.update(x for a in at if a.predicate in fluents for x in a.args)
-            needs.append(need.intersection(made).difference(result.outputs))
+        needs = [set(depends_on(self.loaded, self.plan, self.states, r)).intersection(
+            made).difference(r.outputs) for r in results]
         order: list[StreamResult] = []
         bound: set[str] = set()
         waiting = list(range(len(results)))

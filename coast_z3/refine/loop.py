@@ -104,12 +104,9 @@ class MethodLoop:
                 continue
             seen.add(id(result))
             inputs = tuple(attempt.origin.get(x, x) for x in result.inputs)
-            fresh = (result.stream.outputs and not result.stream.fluents
-                     # over optimistic inputs: the instances that made them first
-                     and not any(run.loaded.session.is_optimistic(x) for x in inputs)
-                     and samplers.key(result.stream.name, inputs, None)
-                     not in samplers.enumerated)
-            if fresh:
+            # over optimistic inputs: the instances that made them first
+            if not any(run.loaded.session.is_optimistic(x) for x in inputs) \
+                    and samplers.can_give_more(result, inputs):
                 self.behind_failures.add((result.stream.name, inputs))
             else:
                 stack.extend(producers.get(x) for x in result.inputs)

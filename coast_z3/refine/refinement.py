@@ -118,9 +118,8 @@ def refine_plan(loaded: LoadedProblem, task, facts, actions, samplers: Samplers,
     # the failed instance and those that made its inputs: can any of them still sample?
     producers = {o: r for r in ordered for o in r.outputs}
     involved = [failed] + [producers[x] for x in failed.inputs if x in producers]
-    retryable = any(not r.stream.fluents and r.stream.outputs and samplers.key(
-        r.stream.name, tuple(bindings.get(x, x) for x in r.inputs), None)
-        not in samplers.enumerated for r in involved)
+    retryable = any(samplers.can_give_more(r, tuple(bindings.get(x, x) for x in r.inputs))
+                    for r in involved)
     return PlanRefinement(plan, ordered, failure=failure, failed=failed, retryable=retryable,
                           goal_only=relying is None, origin=dict(fluent_split.origin))
 

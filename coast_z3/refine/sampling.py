@@ -99,6 +99,13 @@ class Samplers:
     def key(stream: str, inputs: tuple[str, ...], fluents: frozenset[Atom] | None) -> tuple:
         return (stream, inputs) if fluents is None else (stream, inputs, fluents)
 
+    def can_give_more(self, result: StreamResult, inputs: tuple[str, ...]) -> bool:
+        """Could the instance of ``result`` on the real ``inputs`` still give a new output?
+        Not a test, not a fluent stream (a new state is a new instance), not one that has
+        given all it has."""
+        return bool(result.stream.outputs) and not result.stream.fluents and self.key(
+            result.stream.name, inputs, None) not in self.enumerated
+
     def first(self, stream: str, inputs: tuple[str, ...],
               fluents: frozenset[Atom] | None = None, index: int = 0) -> tuple | None:
         """Output tuple number ``index`` of the instance, drawing (up to ``attempts`` times)
@@ -217,7 +224,7 @@ def _limit(samplers: Samplers, key: tuple) -> int:
     return min(STREAK, len(samplers.outputs.get(key, ())) - 1)
 
 
-def _depends_on(loaded: LoadedProblem, plan, states, result: StreamResult
+def depends_on(loaded: LoadedProblem, plan, states, result: StreamResult
                 ) -> tuple[str, ...]:
     """The objects a result's outcome depends on: its inputs and, for a fluent stream, the
     arguments of its fluent facts where it is used (continuous_tamp/idtmp's motion collides
@@ -299,7 +306,7 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
                 break
             position.setdefault(key, reached)
             if key not in inputs_of:
-                inputs_of[key] = _depends_on(loaded, plan, states, result)
+                inputs_of[key] = depends_on(loaded, plan, states, result)
             for name, value in zip(result.outputs, outputs):
                 bindings[name] = loaded.session.intern(value)
                 used[name] = key
@@ -309,7 +316,7 @@ def bind(loaded: LoadedProblem, plan, states, ordered: list[StreamResult],
             cause = (bindings, failed)
         if reached > deepest:
             deepest, began = reached, time.perf_counter()
-        producers = _redrawable(samplers, _depends_on(loaded, plan, states, failed), used,
+        producers = _redrawable(samplers, depends_on(loaded, plan, states, failed), used,
                                 inputs_of, position)
         if not producers:  # nothing sampled that could give anything else: no retry
             break
