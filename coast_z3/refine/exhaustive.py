@@ -128,7 +128,7 @@ class Exhaustive:
         """Call every instance known at the round's start once; the new facts."""
         loaded = run.loaded
         new: list[Atom] = []
-        for stream, binding in list(instances):
+        for stream, binding in instances:  # grown after the round, not during it
             key = _key(stream, binding)
             if key in done:
                 continue

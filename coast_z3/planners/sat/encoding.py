@@ -647,7 +647,7 @@ class Encoding:
         """Clauses of one more transition: actions at the current last step, facts after it.
 
         Every transition is the same clauses over shifted variables, so once one step's
-        clauses have been checked to be the previous step's shifted (:class:`_StepTemplate`),
+        clauses have been checked to be the previous step's shifted (:class:`StepTemplate`),
         the next steps are made by shifting instead of encoding again: encoding was most of
         the SAT phase on large tasks (PDDLStream's kitchen: 4.0 s of 7.5 s, 15 steps)."""
         t = len(self.steps) - 1
