@@ -21,6 +21,7 @@ from ..constraints.builder import ConstraintBuilder
 from ..constraints.model import ConstraintSet
 from ..errors import ConstraintError
 from ..pddl.model import Atom
+from ..streams.optimistic import refine_shared, stream_plan
 from ..streams.problem import LoadedProblem
 from .defaults import (
     DEFAULT_ATTEMPTS,
@@ -32,6 +33,7 @@ from .defaults import (
 from .methods import IncrementalMethod, Method
 from .phases import PhaseClock
 from .refinement import RefinementFailure, known_false_facts
+from .replay import plan_states
 from .result import (
     NO_PLAN,
     FeedbackStats,
@@ -47,9 +49,12 @@ from .runner import (
     plan_text,
     run_refinement,
 )
+from .unfold import unfold
 
 #: optimistic output sets one stream instance may get (see MethodLoop._fresh_copies)
 MAX_COPIES = 3
+#: refinements of shared results one plan gets renamed through before it is planned again
+MAX_UNFOLDS = 4
 
 __all__ = ["MethodLoop", "RefinementFailure", "RefinementResult", "refine",
            "refine_incremental"]
@@ -83,12 +88,63 @@ class MethodLoop:
         #: the sampled instances behind the failures since the last fresh copies
         self.behind_failures: set[tuple[str, tuple[str, ...]]] = set()
         self.fresh_copies = 0
+        #: with shared optimistic outputs (``loaded.shared_outputs``): the instances given
+        #: outputs of their own so far; None: every instance has its own from the start
+        self.refined: frozenset[tuple[str, tuple[str, ...]]] | None = None
+        self.shared_refinements = 0  # plans whose shared instances were refined
+        self.unfolded = 0  # of which renamed onto the refined instances (not planned again)
 
     def _instantiate(self, run: RefinementRun) -> None:
         """The optimistic task at ``self.level`` without the facts known false."""
         _, self.facts, self.task = run.optimistic(self.level, names=self.names,
                                                   exclude=self.known_false,
-                                                  copies=self.copies)
+                                                  copies=self.copies, refined=self.refined)
+
+    def _unshare(self, run: RefinementRun, actions: list) -> list | None:
+        """With shared optimistic outputs: the plan over objects of its own instances, or
+        None to plan again. While the plan relies on shared results, the chain of them gets
+        outputs of its own, the task is instantiated again and the plan renamed onto them
+        (:func:`coast_z3.refine.unfold.unfold`); a plan over shared objects cannot be
+        sampled as it is, one object standing for the outputs of several instances (two
+        motions with the same control). When no renaming is found, the loop plans again
+        over the refined task, as PDDLStream does."""
+        if self.refined is None:
+            return actions
+        for _ in range(MAX_UNFOLDS):
+            with run.clock.phase("refinement"):
+                ordered = stream_plan(run.loaded.domain, [(a.name, a.args) for a in actions],
+                                      self.facts, plan_states(self.task, actions),
+                                      goal=run.loaded.goal)
+                chain, stands_for = refine_shared(ordered, self.facts, run.loaded.session,
+                                                  self.names)
+            if not chain:
+                return actions
+            if self.refined.issuperset(chain):
+                # refined already, yet the plan relies on shared results: their own outputs
+                # are beyond the level bound. Deeper, or (at the last level) every instance
+                # with outputs of its own from now on
+                if self.level < self.max_levels:
+                    self.level += 1
+                    self.raised_level = self.level
+                else:
+                    self.refined = None
+                LOG.info("the plan relies on shared results refined beyond the level bound: "
+                         "%s", "one level deeper" if self.refined is not None
+                         else "outputs of their own for every instance from now on")
+                self._instantiate(run)
+                return None
+            self.refined = self.refined | frozenset(chain)
+            self.shared_refinements += 1
+            self._instantiate(run)
+            with run.clock.phase("refinement"):
+                unfolded = unfold(self.task, actions, stands_for)
+            LOG.info("plan over shared optimistic outputs: %d instance(s) get their own; "
+                     "%s", len(chain), "plan again" if unfolded is None else "renamed")
+            if unfolded is None:
+                return None
+            self.unfolded += 1
+            actions = unfolded
+        return None
 
     def _note_samplers(self, run: RefinementRun, attempt) -> None:
         """Remember the instances that can still give new samples behind a failure: the
@@ -131,13 +187,16 @@ class MethodLoop:
 
     def prepare(self, run: RefinementRun) -> None:
         self.level = run.max_level
+        if run.loaded.shared_outputs:
+            self.refined = frozenset()
         self._instantiate(run)
         run.optimistic_results = len(self.facts.results)
         run.start_planner()
 
     def stats(self) -> LoopStats:
         return LoopStats(len(self.constraints.constraints), self.restarts, self.raised_level,
-                         len(self.known_false), self.fresh_copies)
+                         len(self.known_false), self.fresh_copies, self.shared_refinements,
+                         self.unfolded, len(self.refined or ()))
 
     def feedback_stats(self) -> FeedbackStats | None:
         return self.method.feedback_stats()
@@ -193,11 +252,14 @@ class MethodLoop:
                 return Outcome(NO_PLAN[planned.status], f"no optimistic plan: {planned.reason}")
             LOG.info("plan %d: %s", run.planner_calls,
                      plan_text([(a.name, a.args) for a in planned.plan]))
+            actions = self._unshare(run, list(planned.plan))
+            if actions is None:
+                continue  # the plan relied on shared results: plan over their own
             budget = None
             if self.search_sample_ratio is not None:  # what a replan costs, on average
                 budget = self.search_sample_ratio * run.clock.seconds["planning"] / max(
                     1, run.planner_calls)
-            attempt = run.refine(self.task, self.facts, planned.plan, choice=choice,
+            attempt = run.refine(self.task, self.facts, actions, choice=choice,
                                  budget_s=budget)
             if attempt.failure is None:
                 return run.solved(attempt)

@@ -99,6 +99,11 @@ class LoopStats:
     facts_known_false: int = 0  # certified facts a test refuted on real values
     #: fresh optimistic outputs given to sampled instances after the blocks left no plan
     fresh_copies: int = 0
+    #: plans over shared optimistic outputs whose instances got outputs of their own, of
+    #: them those renamed onto those outputs (not planned again), and the instances refined
+    shared_refinements: int = 0
+    unfolded: int = 0
+    instances_refined: int = 0
 
 
 @dataclass(frozen=True, slots=True)

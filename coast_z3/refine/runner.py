@@ -102,14 +102,16 @@ class RefinementRun:
         self.optimistic_results = 0
 
     def optimistic(self, level: int, *, names: dict | None = None,
-                   exclude: frozenset[Atom] = frozenset(), copies: dict | None = None
+                   exclude: frozenset[Atom] = frozenset(), copies: dict | None = None,
+                   refined: frozenset[tuple[str, tuple[str, ...]]] | None = None
                    ) -> tuple[Problem, OptimisticFacts, GroundTask]:
         """The optimistic problem at ``level`` without the ``exclude``d facts (``copies``:
-        optimistic output sets per instance), and its ground task (each replan that changes
-        either pays this again)."""
+        optimistic output sets per instance; ``refined``: see :func:`optimistic_problem`),
+        and its ground task (each replan that changes either pays this again)."""
         with self.clock.phase("instantiation"):
             problem, facts = optimistic_problem(self.loaded, level, copies=copies,
-                                                names=names, exclude=exclude)
+                                                names=names, exclude=exclude,
+                                                refined=refined)
         with self.clock.phase("grounding"):
             return problem, facts, ground(self.loaded.domain, problem, deadline=self.deadline)
 

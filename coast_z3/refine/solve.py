@@ -74,7 +74,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
           max_refinement_failures: int = DEFAULT_MAX_FAILURES, seed: int = 0,
           feedback_size: int = DEFAULT_FEEDBACK_SIZE, revise: Any = None, feedback: Any = None,
           coast_encoding: str | None = None, algorithm: str | None = None,
-          stream_errors: str = "raise", **pddlstream_kwargs: Any) -> Solution:
+          stream_errors: str = "raise", shared_outputs: bool = False,
+          **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
 
     ``method`` is ``incremental``, ``viz-coast``, ``coast`` (COAST's loop and prefix blocks,
@@ -97,7 +98,12 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     its skeletons are tried first, then ``exact=False`` lets the loop search on; ``max_cost``
     rejects dearer plans. A stream function that raises is a :class:`StreamFunctionError`
     naming the stream, its inputs and the traceback (``stream_errors="raise"``, as PDDLStream
-    lets the exception through); ``stream_errors="sample"`` counts it as a failed sample."""
+    lets the exception through); ``stream_errors="sample"`` counts it as a failed sample.
+
+    ``shared_outputs`` (the ``incremental`` and ``viz-coast`` loops): PDDLStream's optimistic
+    outputs, shared by a stream's instances until a plan relies on them
+    (:func:`coast_z3.streams.problem.shared_output_streams`); the ``pddlstream`` compat
+    layer turns it on, as PDDLStream's own default. Off, every instance has its own."""
     clock = PhaseClock()
     if method is None:
         if algorithm is not None and algorithm not in ALGORITHM_METHODS:
@@ -137,7 +143,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     if "max_failures" in pddlstream_kwargs:
         max_refinement_failures = int(pddlstream_kwargs["max_failures"])
     with clock.phase("load"):
-        loaded = load(problem, seed=seed, stream_info=pddlstream_kwargs.get("stream_info"))
+        loaded = load(problem, seed=seed, stream_info=pddlstream_kwargs.get("stream_info"),
+                      shared_outputs=shared_outputs)
     rules = None
     if isinstance(constraints, ConstraintSet):
         rules = constraints

@@ -10,9 +10,10 @@ dependency order. Sampling these, in order, is what refinement does.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +49,10 @@ class StreamResult:
     #: a fluent result sampled in one step's state (refine.fluent_uses: one per state it is
     #: relied on in); None: the state of the first step relying on it
     step: int | None = None
+    #: its outputs are the stream's shared optimistic objects (PDDLStream's default
+    #: ``PartialInputs(unique=False)``): a plan relying on it is planned again once the
+    #: instance has outputs of its own (see :func:`instantiate`), never sampled as it is
+    shared: bool = False
 
     @property
     def key(self) -> tuple[str, tuple[str, ...], int]:
@@ -118,18 +123,34 @@ def rule_streams(streams: StreamPDDL) -> tuple[StreamDecl, ...]:
 #: 11775 at its third level (a fluent motion stream over every pair of gripper poses); at
 #: 5000 the level was cut short and the task had no plan
 MAX_RESULTS = 20000
+#: the ``names`` key of a stream's shared optimistic outputs (no object is called ``*``)
+SHARED_INPUTS = ("*",)
 
 
 def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                 max_level: int = 3, max_results: int = MAX_RESULTS,
                 copies: dict[tuple[str, tuple[str, ...]], int] | None = None,
                 names: dict[tuple[str, tuple[str, ...], int], tuple[str, ...]] | None = None,
-                exclude: frozenset[Atom] = frozenset()) -> OptimisticFacts:
+                exclude: frozenset[Atom] = frozenset(),
+                shared: Mapping[str, tuple[str, ...]] | None = None,
+                refined: frozenset[tuple[str, tuple[str, ...]]] = frozenset()
+                ) -> OptimisticFacts:
     """Optimistic stream results up to ``max_level`` rounds (and at most ``max_results``).
     ``copies`` asks for several optimistic output sets of an instance; ``names`` keeps the
     optimistic objects of each (instance, copy) stable across calls. ``exclude``: facts known
-    false (a test evaluated on real values said no): no test result asserts them."""
+    false (a test evaluated on real values said no): no test result asserts them.
+
+    ``shared``: streams whose instances all promise the same optimistic outputs, one object
+    per output of the stream (and per value of the inputs it maps the stream to, PDDLStream's
+    ``PartialInputs(inputs=...)``), but those in ``refined`` (stream, inputs), which get
+    their own.
+    Why: with an object per instance the instances multiply level by level (PDDLStream's
+    kitchen: every motion between every pair of the poses the other streams promise, 11,775
+    results at three levels); shared, the poses of a stream are one object and the levels
+    stay small. A plan over shared objects is not sampled: the instances it relies on are
+    refined and the task planned again, as PDDLStream does."""
     copies = copies or {}
+    shared = shared or {}
     names = {} if names is None else names
     facts: set[Atom] = set(init)
     index: dict[str, list[tuple[str, ...]]] = defaultdict(list)
@@ -140,34 +161,68 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
     results: list[StreamResult] = []
     certified_by: dict[Atom, StreamResult] = {}
     seen: set[tuple[str, tuple[str, ...]]] = set()
+    depths: dict[str, int] = {}  # an optimistic object -> the streams it is made through
     declared = streams.streams + rule_streams(streams)
     for level in range(max_level):
         new_results: list[StreamResult] = []
-        for stream in declared:
-            for binding in _bindings(list(stream.domain), index, {}):
-                if any(v not in binding for v in stream.inputs):
-                    continue  # an input no domain atom binds: PDDLStream requires them bound
-                inputs = tuple(binding[v] for v in stream.inputs)
-                key = (stream.name, inputs)
-                if key in seen:
+        # the level's first pass takes every instance; further passes (with refined shared
+        # instances) take those refined and the tests, until they add nothing: a refined
+        # chain costs no level, as the shared objects it replaces cost none (each of them
+        # is made by the first instance of its stream to be reached), but for the depth of
+        # its chain of streams, which the level bound still bounds (PDDLStream's counting:
+        # else refined chains of increments grow without end, one per failed plan)
+        closing = False
+        while True:
+            made = len(new_results)
+            for stream in declared:
+                if closing and stream.outputs and not any(
+                        name == stream.name for name, _ in refined):
                     continue
-                seen.add(key)
-                domain = tuple(_substitute(a, binding) for a in stream.domain)
-                for copy in range(copies.get(key, 1) if stream.outputs else 1):
-                    outputs = names.get((stream.name, inputs, copy))
-                    if outputs is None:
-                        outputs = tuple(session.optimistic(v.lstrip("?"))
-                                        for v in stream.outputs)
-                        names[(stream.name, inputs, copy)] = outputs
-                    full = dict(binding)
-                    full.update(zip(stream.outputs, outputs))
-                    certified = tuple(_substitute(a, full) for a in stream.certified)
-                    if exclude and not stream.outputs and exclude.issuperset(certified):
+                for binding in _bindings(list(stream.domain), index, {}):
+                    if any(v not in binding for v in stream.inputs):
+                        continue  # an input no domain atom binds: PDDLStream requires them
+                    inputs = tuple(binding[v] for v in stream.inputs)
+                    key = (stream.name, inputs)
+                    if key in seen or (closing and stream.outputs and key not in refined):
                         continue
-                    new_results.append(StreamResult(stream, inputs, outputs, certified,
-                                                    domain, level, copy))
-                if len(results) + len(new_results) >= max_results:
-                    break
+                    depth = 1 + max((depths.get(x, 0) for x in inputs), default=0)
+                    if closing and stream.outputs and depth > max_level:
+                        continue  # a later level's first pass takes it
+                    seen.add(key)
+                    domain = tuple(_substitute(a, binding) for a in stream.domain)
+                    is_shared = bool(stream.outputs) and stream.name in shared \
+                        and key not in refined
+                    for copy in range(copies.get(key, 1) if stream.outputs and not is_shared
+                                      else 1):
+                        name_key = (stream.name, SHARED_INPUTS + tuple(
+                            binding[v] for v in shared[stream.name]) if is_shared else inputs,
+                            copy)
+                        outputs = names.get(name_key)
+                        if outputs is None:
+                            outputs = tuple(session.optimistic(v.lstrip("?"))
+                                            for v in stream.outputs)
+                            names[name_key] = outputs
+                        full = dict(binding)
+                        full.update(zip(stream.outputs, outputs))
+                        certified = tuple(_substitute(a, full) for a in stream.certified)
+                        if exclude and not stream.outputs and exclude.issuperset(certified):
+                            continue
+                        new_results.append(StreamResult(stream, inputs, outputs, certified,
+                                                        domain, level, copy,
+                                                        shared=is_shared))
+                        for o in outputs:
+                            depths[o] = min(depths.get(o, depth), depth)
+                    if len(results) + len(new_results) >= max_results:
+                        break
+            if not refined or len(new_results) == made:
+                break
+            for result in new_results[made:]:
+                for atom in result.certified:
+                    if atom not in facts:
+                        facts.add(atom)
+                        index[atom.predicate].append(atom.args)
+                        certified_by[atom] = result
+            closing = True
         if not new_results:
             break
         for result in new_results:
@@ -183,6 +238,48 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                         "cannot be found", len(results), level + 1, max_level)
             return OptimisticFacts(tuple(results), frozenset(facts), certified_by, True)
     return OptimisticFacts(tuple(results), frozenset(facts), certified_by)
+
+
+def refine_shared(ordered: Sequence[StreamResult], optimistic: OptimisticFacts,
+                  session: Session,
+                  names: dict[tuple[str, tuple[str, ...], int], tuple[str, ...]]
+                  ) -> tuple[list[tuple[str, tuple[str, ...]]], dict[str, list[str]]]:
+    """The stream instances to give outputs of their own before a stream plan that relies
+    on shared results can be sampled (empty when it relies on none), and what each output
+    of the stream plan stands for after that (the objects a plan over it may be renamed to).
+
+    The stream plan is walked in the order its results were made (producers first):
+    each shared result becomes the instance over the objects its inputs were refined to (every
+    combination whose domain holds: a shared pose made by two instances stands for both of
+    theirs), with outputs of its own, named now in ``names`` so that the results after it
+    are refined over them. So one replan refines the whole chain the plan relied on, not
+    one layer of it, as PDDLStream refines a stream plan's instances along its bindings."""
+    if not any(r.shared for r in ordered):
+        return [], {}
+    bindings: dict[str, list[str]] = {}  # a shared object -> the objects it was refined to
+    facts = set(optimistic.facts)
+    refined: list[tuple[str, tuple[str, ...]]] = []
+    made = {r.key: i for i, r in enumerate(optimistic.results)}  # creation: producers first
+    for result in sorted(ordered, key=lambda r: made.get(r.key, len(made))):
+        stream = result.stream
+        for combo in itertools.product(*(bindings.get(x, [x]) for x in result.inputs)):
+            binding = dict(zip(stream.inputs, combo))
+            if any(_substitute(a, binding) not in facts for a in stream.domain):
+                continue
+            if result.shared:
+                refined.append((stream.name, combo))
+            outputs: tuple[str, ...] = result.outputs
+            if result.shared or combo != result.inputs:
+                outputs = names.get((stream.name, combo, result.copy), ())
+                if not outputs and stream.outputs:
+                    outputs = tuple(session.optimistic(v.lstrip("?")) for v in stream.outputs)
+                    names[(stream.name, combo, result.copy)] = outputs
+            for old, new in zip(result.outputs, outputs):
+                if new not in bindings.setdefault(old, []):
+                    bindings[old].append(new)
+            binding.update(zip(stream.outputs, outputs))
+            facts.update(_substitute(a, binding) for a in stream.certified)
+    return sorted(set(refined)), bindings
 
 
 def _condition_atoms(cond: Condition, binding: dict[str, str], out: list[Atom],

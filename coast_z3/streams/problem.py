@@ -49,6 +49,10 @@ class LoadedProblem:
     #: PDDLStream's ``stream_info`` (stream name -> ``StreamInfo``): its ``p_success`` and
     #: ``overhead`` are the priors of the stream plan's order
     stream_info: dict[str, Any] = field(default_factory=dict)
+    #: streams whose optimistic outputs are shared by their instances where the loop asks
+    #: for it (PDDLStream's default; :func:`coast_z3.streams.optimistic.instantiate`), each
+    #: with the inputs the shared objects still depend on (``PartialInputs(inputs=...)``)
+    shared_outputs: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 def _atom(fact: Sequence[Any], session: Session, parameters: set[str]) -> Atom:
@@ -299,9 +303,35 @@ class _Placeholder:
         return f"{'&' if self.inputs is None else '@'}{self.output.lstrip('?')}"
 
 
-def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None = None
-         ) -> LoadedProblem:
+def shared_output_streams(streams: StreamPDDL, stream_info: dict[str, Any]
+                          ) -> dict[str, tuple[str, ...]]:
+    """PDDLStream's optimistic outputs: shared by a stream's instances (its default
+    ``StreamInfo(opt_gen_fn=PartialInputs())``) unless the stream's info asks for
+    ``PartialInputs(unique=True)``; ``PartialInputs(inputs="?a ?b")`` shares them only
+    among instances with the same values of those inputs."""
+    shared: dict[str, tuple[str, ...]] = {}
+    for stream in streams.streams:
+        if not stream.outputs:
+            continue
+        info = stream_info.get(stream.name)
+        opt = getattr(info, "opt_gen_fn", None)
+        if opt is not None and getattr(opt, "unique", False):
+            continue
+        selected = tuple(str(getattr(opt, "inputs", "") or "").lower().split())
+        unknown = [v for v in selected if v not in stream.inputs]
+        if unknown:
+            raise StreamError(f"stream {stream.name}: PartialInputs(inputs=...) names "
+                              f"{', '.join(unknown)}, which are not among its inputs "
+                              f"({' '.join(stream.inputs)})")
+        shared[stream.name] = selected
+    return shared
+
+
+def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None = None,
+         shared_outputs: bool = False) -> LoadedProblem:
     """Parse the domain and streams, intern the init facts, check the stream map.
+    ``shared_outputs``: PDDLStream's shared optimistic outputs (:func:`shared_output_streams`)
+    for the loops that can plan with them.
 
     As PDDLStream does: numeric init facts become function values; init facts over
     predicates neither the domain nor a stream mentions, and ``stream_map`` entries for
@@ -353,7 +383,9 @@ def load(problem: PDDLProblem, seed: int = 0, stream_info: dict[str, Any] | None
     init = frozenset(facts)
     goal = formula(problem.goal, session)
     return LoadedProblem(domain, streams, stream_map, init, goal, session, numeric,
-                         dict(stream_info or {}))
+                         dict(stream_info or {}),
+                         shared_output_streams(streams, stream_info or {}) if shared_outputs
+                         else {})
 
 
 def named_problem(loaded: LoadedProblem) -> Problem:
@@ -380,12 +412,17 @@ def problem_pddl(loaded: LoadedProblem, name: str = "example") -> str:
 
 
 def optimistic_problem(loaded: LoadedProblem, max_level: int = 3, copies=None, names=None,
-                       exclude: frozenset[Atom] = frozenset()
+                       exclude: frozenset[Atom] = frozenset(),
+                       refined: frozenset[tuple[str, tuple[str, ...]]] | None = None
                        ) -> tuple[Problem, OptimisticFacts]:
     """The classical problem over the initial facts plus every optimistic certified fact
-    (but the ``exclude``d ones: tests known to be false on real values)."""
+    (but the ``exclude``d ones: tests known to be false on real values). ``refined``: the
+    problem's streams with shared outputs (``loaded.shared_outputs``) share them but in these
+    instances; None: every instance has its own."""
+    shared = loaded.shared_outputs if refined is not None else {}
     facts = instantiate(loaded.streams, loaded.init, loaded.session, max_level,
-                        copies=copies, names=names, exclude=exclude)
+                        copies=copies, names=names, exclude=exclude, shared=shared,
+                        refined=refined or frozenset())
     objects = tuple(TypedName(name) for name in loaded.session.objects()
                     if name not in {c.name for c in loaded.domain.constants})
     declared = {p.name for p in loaded.domain.predicates}  # stream-only facts stay out

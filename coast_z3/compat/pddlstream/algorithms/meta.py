@@ -22,7 +22,9 @@ DEFAULT_ALGORITHM = "adaptive"
 
 
 def solve(problem, **kwargs: Any):
-    """coast-z3's ``solve`` (``coast_z3.refine.solve``), also filling ``common.SOLUTIONS``."""
+    """coast-z3's ``solve`` (``coast_z3.refine.solve``), also filling ``common.SOLUTIONS``;
+    with PDDLStream's shared optimistic outputs unless ``shared_outputs=False``."""
+    kwargs.setdefault("shared_outputs", True)
     start = time.perf_counter()
     solution = _core.solve(problem, **kwargs)
     record(solution.plan, solution.cost, time.perf_counter() - start)
