@@ -301,3 +301,26 @@ def test_a_step_given_as_one_wild_output():
     solution = coast_z3.solve(problem, max_time=60)
     assert solution.plan is not None and solution.plan[-1].args[1] == 3
     assert ("Seen", 0) in solution.stats["wild_facts"]
+
+
+def test_pddlstreams_solve_shares_optimistic_outputs_as_pddlstream_does(aliased):
+    """``pddlstream.algorithms.meta.solve`` plans over PDDLStream's shared optimistic
+    outputs (its default); coast-z3's own ``solve`` keeps one object per instance unless
+    asked. Shared, the plan is one move to the shared position, refined along the chain of
+    increments until a position is good (3); one object per instance, the three moves over
+    level by level."""
+    from pddlstream.algorithms.meta import solve
+
+    shared = solve(_line(), max_time=60)
+    assert shared.plan is not None, shared.stats["reason"]
+    assert [a.args for a in shared.plan] == [(0, 3)]
+    # the empty plan (0 is not good), then the shared position refined to 1, 2 and 3
+    assert shared.stats["shared_refinements"] == 3
+    assert shared.stats["refinement_failures"] == 3
+    assert shared.stats["instances_refined"] == 3
+    own = coast_z3.solve(_line(), max_time=60)
+    assert [a.args for a in own.plan][-1][1] == 3
+    assert "shared_refinements" not in own.stats
+    assert own.stats["optimistic_results"] > shared.stats["optimistic_results"]
+    unshared = solve(_line(), max_time=60, shared_outputs=False)
+    assert "shared_refinements" not in unshared.stats

@@ -7,12 +7,29 @@ relax and repair), or COAST's queue of constraint sets (:mod:`.coast_queue`) wit
 blocks as a PDDL rewrite (:mod:`.coast`, two encodings) and its adaptive sampling budget.
 """
 
-from .coast_queue import refine_coast
-from .loop import refine, refine_incremental
-from .methods import METHODS, IncrementalMethod, Method, VizCoastMethod
-from .refinement import RefinementFailure
-from .result import RefinementResult, RefinementStats, RefinementStatus, stats_json
+import importlib
+from typing import Any
 
-__all__ = ["METHODS", "IncrementalMethod", "Method", "RefinementFailure", "RefinementResult",
-           "RefinementStats", "RefinementStatus", "VizCoastMethod", "refine", "refine_coast",
-           "refine_incremental", "stats_json"]
+# imported on first use (PEP 562): a PDDLStream script solving with the method loop does not
+# pay for COAST's queue and its PDDL rewrite at start-up (the tiny examples take ~0.3 s in
+# all, interpreter included)
+_LAZY = {"refine_coast": ".coast_queue", "refine": ".loop", "refine_incremental": ".loop",
+         "METHODS": ".methods", "IncrementalMethod": ".methods", "Method": ".methods",
+         "VizCoastMethod": ".methods", "RefinementFailure": ".refinement",
+         "RefinementResult": ".result", "RefinementStats": ".result",
+         "RefinementStatus": ".result", "stats_json": ".result"}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])

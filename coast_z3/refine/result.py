@@ -170,6 +170,12 @@ def stats_json(stats: RefinementStats | SamplingStats) -> dict[str, Any]:
             out["max_level"] = strategy.max_level
         if strategy.facts_known_false:
             out["facts_known_false"] = strategy.facts_known_false
+        if strategy.fresh_copies:
+            out["fresh_copies"] = strategy.fresh_copies
+        if strategy.shared_refinements:
+            out.update(shared_refinements=strategy.shared_refinements,
+                       plans_unfolded=strategy.unfolded,
+                       instances_refined=strategy.instances_refined)
     if stats.preimage is not None:
         out.update(preimage=list(stats.preimage), cost=stats.cost)
     out.update(stats_json(stats.sampling), refinement_failures=stats.refinement_failures)

@@ -11,19 +11,15 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from ..constraints.loader import load_constraints
 from ..constraints.model import ConstraintSet
 from ..errors import OptionError, UnknownBackend
 from ..planners import backend_info
 from ..streams.language import INF, Certificate, PDDLProblem, PlanConstraints, Solution
 from ..streams.problem import load, named_problem
-from .coast_queue import refine_coast
 from .defaults import DEFAULT_FEEDBACK_SIZE, DEFAULT_MAX_FAILURES, DEFAULT_MAX_TIME_S
-from .exhaustive import Exhaustive
 from .loop import refine
 from .methods import IncrementalMethod, VizCoastMethod
 from .phases import PhaseClock
-from .plan_constraints import try_skeletons
 from .result import RefinementResult, RefinementStatus, stats_json
 from .runner import run_refinement
 
@@ -149,6 +145,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     if isinstance(constraints, ConstraintSet):
         rules = constraints
     elif constraints is not None:
+        from ..constraints.loader import load_constraints
+
         with clock.phase("constraints"):
             rules = load_constraints(constraints, loaded.domain, named_problem(loaded))
     if method != "viz-coast" and (feedback is not None or revise is not None):
@@ -164,6 +162,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
                                      "exact": plan_constraints.exact,
                                      "max_cost": plan_constraints.max_cost}
         if plan_constraints.skeletons:
+            from .plan_constraints import try_skeletons
+
             skeleton_run = try_skeletons(loaded, plan_constraints, max_time=max_time,
                                          max_failures=max_refinement_failures,
                                          fail_fast=stream_errors == "raise")
@@ -177,6 +177,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
             result = RefinementResult(refined.plan, RefinementStatus.SOLVED, skeleton_run.reason)
             stats.update(preimage=refined.preimage, cost=refined.cost)
     elif method == "coast":
+        from .coast_queue import refine_coast
+
         if rules is not None and len(rules):
             raise OptionError("method='coast' learns its own prefix blocks; it takes no "
                              "constraints file (use viz-coast)")
@@ -188,6 +190,8 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
                               encoding=coast_encoding, fail_fast=stream_errors == "raise",
                               clock=clock)
     elif method == "exhaustive":
+        from .exhaustive import Exhaustive
+
         if rules is not None and len(rules):
             raise OptionError("method='exhaustive' plans over real facts only; it takes no "
                               "constraints file (use viz-coast)")
