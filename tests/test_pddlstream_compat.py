@@ -144,8 +144,10 @@ def test_debug_stream_maps_solve_with_placeholders():
 def test_algorithm_names_and_keywords_pddlstream_passes():
     solution = coast_z3.solve(_line(), algorithm="adaptive", hierarchy=[], max_time=float("inf"),
                               planner="max-astar", unit_costs=True, success_cost=float("inf"),
-                              max_planner_time=10, stream_info={}, replan_actions=set())
+                              max_planner_time=10, stream_info={}, replan_actions=set(),
+                              start_complexity=float("inf"))  # turtlebots passes it
     assert solution.plan is not None and solution.stats["algorithm"] == "adaptive"
+    assert "start_complexity" in solution.stats["ignored_options"]
     with pytest.raises(ValueError, match="unknown PDDLStream algorithm"):
         coast_z3.solve(_line(), algorithm="astar")
 

@@ -39,7 +39,7 @@ _PDDLSTREAM_KEYWORDS = {"max_planner_time", "unit_costs", "success_cost", "verbo
                         "search_sampling_ratio", "postprocess", "reorder", "simultaneous",
                         "ground_streams", "hierarchy", "max_memory", "max_effort",
                         "temp_dir", "clean", "fail_fast", "max_restarts",
-                        "iteration_time"}
+                        "iteration_time", "start_complexity"}
 #: PDDLStream's algorithm names (``algorithm=``, ``solve_focused`` ...) -> our methods
 #: PDDLStream's incremental algorithm evaluates streams before planning, as ``exhaustive``
 #: does; its focused family plans first, as ``incremental`` does
