@@ -159,3 +159,24 @@ def test_unique_partial_inputs_keep_a_stream_unshared_and_bad_inputs_are_errors(
             "plan-motion": StreamInfo(opt_gen_fn=PartialInputs(inputs="?nope"))},
             shared_outputs=True)
     assert load(touch_problem()).shared_outputs == {}  # off unless asked
+
+
+def test_a_shared_result_is_refined_over_at_most_so_many_input_combinations(monkeypatch):
+    """A motion between two shared grasp configurations, each standing for three blocks'
+    own: nine combinations, cut at the bound (here four), in a fixed order."""
+    import coast_z3.streams.optimistic as optimistic
+
+    loaded = load(touch_problem(("b1", "b2", "b3")), shared_outputs=True)
+    names: dict = {}
+    _, facts = optimistic_problem(loaded, 3, names=names, refined=frozenset())
+    grasps = [r for r in facts.results if r.stream.name == "sample-grasp"]
+    q = grasps[0].outputs[0]
+    motion = next(r for r in facts.results if r.stream.name == "plan-motion"
+                  and r.inputs == (q, q))
+    chain, _ = refine_shared(grasps + [motion], facts, loaded.session, dict(names))
+    assert len([k for k in chain if k[0] == "plan-motion"]) == 9
+    monkeypatch.setattr(optimistic, "MAX_REFINED_COMBINATIONS", 4)
+    chain, stands_for = refine_shared(grasps + [motion], facts, loaded.session, dict(names))
+    motions = [k for k in chain if k[0] == "plan-motion"]
+    assert len(motions) == 4
+    assert len(stands_for[q]) == 3  # the grasps' own: each has one input combination

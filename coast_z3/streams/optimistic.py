@@ -125,6 +125,10 @@ def rule_streams(streams: StreamPDDL) -> tuple[StreamDecl, ...]:
 MAX_RESULTS = 20000
 #: the ``names`` key of a stream's shared optimistic outputs (no object is called ``*``)
 SHARED_INPUTS = ("*",)
+#: input combinations one shared result of a stream plan is refined over at most (each
+#: shared input stands for the objects its producers were refined to); past it, a plan the
+#: renaming misses is planned again over what was refined
+MAX_REFINED_COMBINATIONS = 256
 
 
 def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
@@ -262,7 +266,8 @@ def refine_shared(ordered: Sequence[StreamResult], optimistic: OptimisticFacts,
     made = {r.key: i for i, r in enumerate(optimistic.results)}  # creation: producers first
     for result in sorted(ordered, key=lambda r: made.get(r.key, len(made))):
         stream = result.stream
-        for combo in itertools.product(*(bindings.get(x, [x]) for x in result.inputs)):
+        combos = itertools.product(*(bindings.get(x, [x]) for x in result.inputs))
+        for combo in itertools.islice(combos, MAX_REFINED_COMBINATIONS):
             binding = dict(zip(stream.inputs, combo))
             if any(_substitute(a, binding) not in facts for a in stream.domain):
                 continue
