@@ -30,7 +30,10 @@ with open(reference, "w") as f:
 runs = []
 for blocks, method, planner, extra in [(7, "incremental", "z3", {}),
                                        (6, "incremental", "pysat", {}),
-                                       (5, "viz-coast", "auto", {"constraints": reference})]:
+                                       (5, "viz-coast", "auto", {"constraints": reference}),
+                                       (6, "incremental", "pysat", {"shared_outputs": True}),
+                                       (5, "viz-coast", "auto", {"constraints": reference,
+                                                                 "shared_outputs": True})]:
     s = solve(toy.problem(blocks, 0), method=method, planner=planner, seed=0, max_time=60,
               **extra)
     runs.append({"plan": [[a.name, repr(a.args)] for a in s.plan or []],

@@ -180,3 +180,19 @@ def test_a_shared_result_is_refined_over_at_most_so_many_input_combinations(monk
     motions = [k for k in chain if k[0] == "plan-motion"]
     assert len(motions) == 4
     assert len(stands_for[q]) == 3  # the grasps' own: each has one input combination
+
+
+def test_no_plan_over_shared_objects_gives_every_instance_its_own(tmp_path):
+    """The toy line's reference rule forbids placing into the goal while another block sits
+    at a pose contained in it. One shared pose stands for every region's: the blocker put
+    anywhere sits at a goal pose, and no plan is left. Before the fix the loop ended
+    "unsolvable"; it now drops sharing and solves."""
+    from coast_z3 import solve
+    from coast_z3.domains import toy
+
+    reference = tmp_path / "toy_reference.py"
+    reference.write_text(toy.REFERENCE_CONSTRAINTS)
+    solution = solve(toy.problem(5, 0), method="viz-coast", constraints=str(reference),
+                     seed=0, max_time=60, shared_outputs=True)
+    assert solution.plan is not None, solution.stats["reason"]
+    assert solution.stats["unshared_after_no_plan"] is True

@@ -92,6 +92,8 @@ class MethodLoop:
         #: outputs of their own so far; None: every instance has its own from the start
         self.refined: frozenset[tuple[str, tuple[str, ...]]] | None = None
         self.shared_refinements = 0  # plans whose shared instances were refined
+        self.unshared_after_no_plan = False  # no plan over shared objects: sharing dropped
+        self.instances_refined = 0
         self.unfolded = 0  # of which renamed onto the refined instances (not planned again)
 
     def _instantiate(self, run: RefinementRun) -> None:
@@ -134,6 +136,7 @@ class MethodLoop:
                 self._instantiate(run)
                 return None
             self.refined = self.refined | frozenset(chain)
+            self.instances_refined = len(self.refined)
             self.shared_refinements += 1
             self._instantiate(run)
             with run.clock.phase("refinement"):
@@ -196,7 +199,7 @@ class MethodLoop:
     def stats(self) -> LoopStats:
         return LoopStats(len(self.constraints.constraints), self.restarts, self.raised_level,
                          len(self.known_false), self.fresh_copies, self.shared_refinements,
-                         self.unfolded, len(self.refined or ()))
+                         self.unfolded, self.instances_refined, self.unshared_after_no_plan)
 
     def feedback_stats(self) -> FeedbackStats | None:
         return self.method.feedback_stats()
@@ -230,6 +233,16 @@ class MethodLoop:
                     if relaxed is not None:
                         self.constraints = relaxed
                         continue
+                if unsolvable and self.refined is not None:
+                    # shared objects stand for many: a constraint or a negative precondition
+                    # over one (two blocks never at one pose) can rule out every plan the
+                    # instances' own objects allow; from now on every instance has its own
+                    self.refined = None
+                    self.unshared_after_no_plan = True
+                    LOG.info("no plan over shared optimistic outputs: every instance gets "
+                             "outputs of its own")
+                    self._instantiate(run)
+                    continue
                 if unsolvable and retryable and self.constraints is not self.base:
                     # the learned blocks leave no plan: one of them may come from unlucky
                     # samples, so go back to the constraints we started with, as COAST goes

@@ -104,6 +104,8 @@ class LoopStats:
     shared_refinements: int = 0
     unfolded: int = 0
     instances_refined: int = 0
+    #: no plan was left over shared objects, so every instance got outputs of its own
+    unshared: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,6 +178,8 @@ def stats_json(stats: RefinementStats | SamplingStats) -> dict[str, Any]:
             out.update(shared_refinements=strategy.shared_refinements,
                        plans_unfolded=strategy.unfolded,
                        instances_refined=strategy.instances_refined)
+        if strategy.unshared:
+            out["unshared_after_no_plan"] = True
     if stats.preimage is not None:
         out.update(preimage=list(stats.preimage), cost=stats.cost)
     out.update(stats_json(stats.sampling), refinement_failures=stats.refinement_failures)
