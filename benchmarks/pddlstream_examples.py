@@ -99,6 +99,18 @@ def _table(rows: list[dict], targets: list[str]) -> None:
         print(f"| {target} | {' | '.join(cells)} | {ratio} |")
 
 
+def load_rows(path: Path) -> list[dict]:
+    """The rows of an earlier run; a last line cut by an interruption is dropped."""
+    rows = []
+    with open(path) as f:
+        for line in f:
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -126,8 +138,7 @@ def main() -> int:
     targets = [t for t in TARGETS if not args.only or any(s in t for s in args.only)]
     done: list[dict] = []
     if args.out and Path(args.out).exists():
-        with open(args.out) as f:
-            done = [json.loads(line) for line in f if line.strip()]
+        done = load_rows(Path(args.out))
     have = {(r["example"], r["planner"], r["run"]) for r in done}
     commit = _commit()
     reference = args.reference_python or args.python

@@ -83,3 +83,33 @@ def test_shelf_benchmark_table_ratio_and_resume(tmp_path):
     out = tmp_path / "rows.jsonl"
     out.write_text(json.dumps(rows[0]) + "\n" + '{"problem": 1, "cut', encoding="utf-8")
     assert bench._load(out) == [rows[0]]
+
+
+def test_shared_outputs_benchmark_runs_both_ways_and_resumes(tmp_path, monkeypatch, capsys):
+    bench = _module("shared_outputs")
+    assert bench._indices("0-2,5") == [0, 1, 2, 5]
+    out = tmp_path / "rows.jsonl"
+    monkeypatch.setattr("sys.argv", ["shared_outputs.py", "--domains", "packing",
+                                     "--indices", "0", "--max-time", "60", "--out", str(out)])
+    assert bench.main() == 0
+    rows = bench.load_rows(out)
+    assert [(r["index"], r["shared"], r["solved"]) for r in rows] == [(0, False, True),
+                                                                     (0, True, True)]
+    assert rows[1]["optimistic_results"] < rows[0]["optimistic_results"]
+    assert "| packing | 1/1 |" in capsys.readouterr().out
+    with open(out, "a") as f:
+        f.write('{"domain": "pack')  # cut by an interruption
+    assert bench.main() == 0  # resumes: nothing left to run
+    assert len(bench.load_rows(out)) == 2
+
+
+def test_pddlstream_examples_benchmark_needs_a_built_checkout(tmp_path, monkeypatch, capsys):
+    bench = _module("pddlstream_examples")
+    monkeypatch.setattr("sys.argv", ["pddlstream_examples.py", "--pddlstream", str(tmp_path)])
+    assert bench.main() == 2
+    assert "not a PDDLStream checkout" in capsys.readouterr().err
+    rows = [{"example": "kitchen/run.py", "planner": p, "run": i, "wall_s": w,
+             "solved": True} for p, i, w in [("coast-z3", 0, 1.0), ("pddlstream", 0, 2.0),
+                                             ("coast-z3", 1, 3.0), ("pddlstream", 1, 2.0)]]
+    bench._table(rows, ["kitchen/run.py"])
+    assert "| kitchen/run.py | 2/2 | 2.00 | 2/2 | 2.00 | 1.00 |" in capsys.readouterr().out
