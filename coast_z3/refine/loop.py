@@ -65,7 +65,9 @@ class MethodLoop:
     When the learned blocks leave no plan, the loop goes back to the constraints it started
     with (COAST's re-enqueued older sets, in the form that fits one live SAT session) and
     samples on; when no optimistic plan is left and the last instantiation level still made
-    new results, one more level is instantiated (up to ``max_levels``)."""
+    new results, one more level is instantiated (up to ``max_levels``). With shared optimistic
+    outputs (``loaded.shared_outputs``, PDDLStream's default) a plan is renamed onto the
+    instances it relies on before it is refined (:meth:`_unshare`)."""
 
     def __init__(self, method: Method, constraints: ConstraintSet | None = None,
                  max_levels: int = DEFAULT_MAX_LEVELS,
@@ -112,7 +114,7 @@ class MethodLoop:
         over the refined task, as PDDLStream does."""
         if self.refined is None:
             return actions
-        for _ in range(MAX_UNFOLDS):
+        for renamed in range(MAX_UNFOLDS + 1):
             with run.clock.phase("refinement"):
                 ordered = stream_plan(run.loaded.domain, [(a.name, a.args) for a in actions],
                                       self.facts, plan_states(self.task, actions),
@@ -121,6 +123,8 @@ class MethodLoop:
                                                   self.names)
             if not chain:
                 return actions
+            if renamed == MAX_UNFOLDS:
+                return None  # renamed often enough: plan over what is refined
             if self.refined.issuperset(chain):
                 # refined already, yet the plan relies on shared results: their own outputs
                 # are beyond the level bound. Deeper, or (at the last level) every instance
