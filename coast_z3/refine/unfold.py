@@ -30,6 +30,8 @@ from ..pddl.task import GroundAction, GroundTask
 MAX_NODES = 20_000
 #: renamings of one step tried at most (the product of its arguments' candidates)
 MAX_STEP_OPTIONS = 4_096
+#: longer plans are planned again rather than renamed (the search recurses once a step)
+MAX_STEPS = 300
 
 
 def unfold(task: GroundTask, plan: Sequence[GroundAction],
@@ -39,6 +41,8 @@ def unfold(task: GroundTask, plan: Sequence[GroundAction],
     (itself when it gives none), valid in ``task``; with ``insert``, one action may be put
     before a step whose renamings all miss a precondition (see the module docstring). None
     when no such plan is found within ``max_nodes`` steps tried."""
+    if len(plan) > MAX_STEPS:
+        return None
     index = {(a.name, a.args): a for a in task.actions}
     options: list[list[GroundAction]] = []
     for action in plan:
