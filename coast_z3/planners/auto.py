@@ -113,10 +113,10 @@ class AutoPlanner:
 
 def auto_planner(encoding: str = "exists", schedule: str = "interleaved",
                  max_horizon: int = 200, mutexes: bool = True, step: int = 5,
-                 symmetry: bool = True,
+                 symmetry: bool = True, guide: bool = True,
                  fallback_after_s: float | None = FALLBACK_AFTER_S,
                  fallback_after_conflicts: int | None = FALLBACK_AFTER_CONFLICTS
                  ) -> AutoPlanner:
     return AutoPlanner(fallback_after_s, fallback_after_conflicts, encoding=encoding,
                        schedule=schedule, max_horizon=max_horizon, mutexes=mutexes, step=step,
-                       symmetry=symmetry)
+                       symmetry=symmetry, guide=guide)

@@ -199,6 +199,7 @@ class Encoding:
         self._analyse_effects()
         #: actions kept alone in their step by one "solitary" constraint (∃-step, big tasks)
         self._alone: list[int] = []
+        self._sequential: bool | None = None
         if semantics == "exists":
             self._order, self._exclusions, self._chains = self._exists_step_order()
         else:
@@ -248,6 +249,14 @@ class Encoding:
         return result
 
     # ----------------------------------------------------------------- symmetry
+    @property
+    def sequential(self) -> bool:
+        """Does every step hold at most one action (``seq``, or ∃-step on a one-hand task:
+        every action solitary)? Then a sequential plan's length is the horizon it needs."""
+        if self._sequential is None:
+            self._sequential = all(self._solitary())
+        return self._sequential
+
     def _solitary(self) -> list[bool]:
         """Per action: does the encoding keep it alone in its step? Always with ``seq``. With
         ∃-step, when a mutex group has a member in every action's precondition (the hand of

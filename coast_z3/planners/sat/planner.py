@@ -18,6 +18,7 @@ from __future__ import annotations
 import enum
 import math
 import time
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 from ...constraints.grounding import (
@@ -33,8 +34,9 @@ from ...pddl.task import GroundTask
 from ..base import PlanResult, PlanStatus
 from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding, EncodingTimeout
+from .guide import GreedyGuide
 from .postprocess import PlanChecker, eliminate_actions
-from .solvers import SOLVERS
+from .solvers import SOLVERS, Z3Solver
 
 
 class Outcome(enum.Enum):
@@ -105,8 +107,11 @@ class SatSession:
         self.invariant_time_s = time.perf_counter() - t0
         self.encoding = Encoding(task, encoding, self.groups, symmetry=symmetry,
                                  deadline=deadline)
-        self.solver = (SOLVERS[solver](context=context) if context is not None
-                       else SOLVERS[solver]())
+        if solver == "z3":
+            params = Z3Solver.SEQUENTIAL_PARAMS if self.encoding.sequential else None
+            self.solver: Any = Z3Solver(context=context, params=params)
+        else:
+            self.solver = SOLVERS[solver]()
         self.solver_name = solver
         self.helper = ConstraintClauses(self.encoding)
         self.active: dict[str, _Active] = {}
@@ -122,6 +127,7 @@ class SatSession:
         self.solved = False  # any solve yet: constraints known before the first are lazy
         self.activations = 0  # lazy constraints a plan broke, emitted then
         self._plans: dict[int, list[int]] = {}  # horizon -> plan of its last satisfiable call
+        self.guide_expansions = 0
         t0 = time.perf_counter()
         self._add(self.encoding.initial())
         self.encode_s += time.perf_counter() - t0
@@ -286,10 +292,12 @@ class SatSession:
         return any(core <= tracks for core in self._unsat.get(horizon, ()))
 
     def solve(self, horizon: int, deadline: float | None,
-              conflicts: int | None = None) -> bool | None:
+              conflicts: int | None = None, fixed: Sequence[int] = ()) -> bool | None:
         """Is there a plan of ``horizon`` steps under the active constraints? A plan that
         breaks a lazy constraint emits that constraint and asks again (at most once per
-        lazy constraint), so True means a plan that keeps them all."""
+        lazy constraint), so True means a plan that keeps them all. ``fixed``: literals
+        assumed as well (a guide's actions); an unsat answer under them proves nothing
+        about the horizon, so it is not recorded."""
         self.solved = True
         if not self.extend_to(horizon, deadline):
             return None
@@ -303,9 +311,9 @@ class SatSession:
                     self._add(self.encoding.start_symmetry())
                     self.encode_s += time.perf_counter() - t0
                 tracks.append(symmetry)
-            answer = self.solver.solve([goal, *tracks], deadline, conflicts)
+            answer = self.solver.solve([goal, *tracks, *fixed], deadline, conflicts)
             self._plans.pop(horizon, None)
-            if answer is False:
+            if answer is False and not fixed:
                 failed = set(self.solver.failed_assumptions())
                 # the symmetry literal stays in the core: without it the horizon may be sat
                 core = frozenset(v for v in failed if v in self._track_ids or v == symmetry)
@@ -321,6 +329,42 @@ class SatSession:
                 self._emit(act.emitter)  # type: ignore[arg-type]
                 self.activations += 1
             self.encode_s += time.perf_counter() - t0
+
+    def guide(self, max_expansions: int, deadline: float | None = None) -> list[int] | None:
+        """A greedy plan under the active declarative constraints, lazy ones included (see
+        :mod:`.guide`), or None within ``max_expansions``; raw Z3 callbacks are not seen by
+        it (the solver still enforces them)."""
+        grounded = [act.emitter.c for act in self.active.values() if act.emitter is not None]
+        guide = GreedyGuide(self.task, grounded, self.helper.simplify)
+        plan = guide.search(max_expansions, deadline)
+        self.guide_expansions += guide.expansions
+        return plan
+
+    def set_phases(self, plan: list[int]) -> None:
+        """The solver's phases at the steps of ``plan`` (a sequential plan, one action a
+        step): its actions true, every other action false, the facts of its states."""
+        self.extend_to(len(plan))
+        task, steps = self.task, self.encoding.steps
+        lits: list[int] = []
+        state = task.initial_state()
+        for t in range(len(plan) + 1):
+            for f, v in enumerate(steps[t].facts):
+                if v:
+                    lits.append(v if f in state else -v)
+            if t < len(plan):
+                for i, v in enumerate(steps[t].actions):
+                    if v:
+                        lits.append(v if i == plan[t] else -v)
+                state = task.apply(task.actions[plan[t]], state)
+        self.solver.set_phases(lits)
+
+    def plan_literals(self, plan: list[int], deadline: float | None = None
+                      ) -> list[int] | None:
+        """The action variables of a sequential plan, one action a step from step 0 (None
+        when ``deadline`` came before its steps were encoded)."""
+        if not self.extend_to(len(plan), deadline):
+            return None
+        return [self.encoding.steps[t].actions[a] for t, a in enumerate(plan)]
 
     def last_core(self, horizon: int) -> list[str]:
         tracks = self._active_tracks()
@@ -416,7 +460,7 @@ class SatPlanner:
 
     def __init__(self, solver: str = "z3", encoding: str = "exists", schedule: str = "interleaved",
                  max_horizon: int = 200, mutexes: bool = True, step: int = 5,
-                 symmetry: bool = True) -> None:
+                 symmetry: bool = True, guide: bool = True) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"unknown SAT solver {solver!r}; use one of {sorted(SOLVERS)}")
         if encoding not in ("seq", "exists"):
@@ -433,6 +477,12 @@ class SatPlanner:
         self.max_horizon = max_horizon
         self.use_mutexes = mutexes
         self.symmetry = symmetry
+        # the greedy guide of the interleaved schedule (.guide): bounded in expansions (the
+        # same on any machine) and in seconds (a task of 10k actions expands slowly)
+        self.guide = guide
+        self.guide_expansions = 2000
+        self.guide_seconds = 1.0
+        self.guide_after = 500  # conflicts in one call before the guide runs
         self.session: SatSession | None = None
         self._context = None
         if schedule != "interleaved":
@@ -488,7 +538,7 @@ class SatPlanner:
         stats["conflicts"] = conflicts
         stats["budget_spent"] = outcome is Outcome.BUDGET
         stats.update(variables=session.encoding.vars.count, solver_calls=calls,
-                     symmetry=session.symmetry_on(),
+                     symmetry=session.symmetry_on(), guide_expansions=session.guide_expansions,
                      constraints_emitted=sum(a.emitted for a in session.active.values()),
                      lazy_activations=session.activations - activations_before)
         if outcome is Outcome.SAT:
@@ -571,6 +621,10 @@ class SatPlanner:
         if candidates[-1] != self.max_horizon:
             candidates.append(self.max_horizon)
         pending = [h for h in candidates if not session.known_unsat(h)]
+        # the guide only where steps hold one action anyway: elsewhere (gripper, logistics
+        # with ∃-step) its sequential plan needs a horizon 3x the parallel one (gripper-20:
+        # 77 steps at horizon 77, against 61 at horizon 25 without it)
+        guided = not (self.guide and session.encoding.sequential)
         calls = 0
         last = 0
         start = session.solver.conflicts()
@@ -584,6 +638,8 @@ class SatPlanner:
                     if spent >= conflict_budget:
                         return Search(Outcome.BUDGET, horizon, calls, spent)
                     conflicts = min(conflicts, conflict_budget - spent)
+                if not guided:
+                    conflicts = min(conflicts, self.guide_after)
                 last = horizon
                 answer = session.solve(horizon, deadline, conflicts)
                 calls += 1
@@ -592,14 +648,54 @@ class SatPlanner:
                                   session.solver.conflicts() - start)
                 if answer is False:
                     pending.remove(horizon)
+                elif not guided and (conflict_budget is None or conflict_budget
+                                     > session.solver.conflicts() - start):
+                    # the first horizon that met guide_after conflicts: the task is hard
+                    # enough for a greedy plan to pay (see .guide); easy ones never get here
+                    guided = True
+                    left = (None if conflict_budget is None
+                            else conflict_budget - (session.solver.conflicts() - start))
+                    found = self._guided(session, deadline, left)
+                    if found is not None:
+                        calls += 1
+                        if found[1]:
+                            return Search(Outcome.SAT, found[0], calls,
+                                          session.solver.conflicts() - start)
+                        if found[0] not in pending and not session.known_unsat(found[0]):
+                            pending.append(found[0])  # searched from now on, phases set
+                            pending.sort()
         return Search(Outcome.UNSAT, last, calls, session.solver.conflicts() - start)
+
+    def _guided(self, session: SatSession, deadline: float | None,
+                conflicts: int | None = None) -> tuple[int, bool | None] | None:
+        """Solve at the length of a greedy plan with its actions assumed: the solver checks
+        it against every clause (raw Z3 callbacks too) by propagation. The (horizon,
+        answer), or None when the greedy search found no plan. When the check fails the
+        plan becomes the solver's phases and its horizon one of the schedule's.
+        Why assumptions rather than phases alone: Z3's SAT core does not follow initial
+        values closely (the long shelf tasks: 1,600-4,000 conflicts at the plan's horizon
+        with phases, where CaDiCaL needed 8-300)."""
+        limit = time.monotonic() + self.guide_seconds
+        plan = session.guide(self.guide_expansions,
+                             limit if deadline is None else min(deadline, limit))
+        if plan is None or len(plan) > self.max_horizon or session.known_unsat(len(plan)):
+            return None
+        fixed = session.plan_literals(plan, deadline)
+        if fixed is None:
+            return None
+        answer = session.solve(len(plan), deadline, min(1000, conflicts or 1000), fixed=fixed)
+        if not answer:
+            session.set_phases(plan)  # a raw Z3 callback refused it: a hint for the search
+        return len(plan), answer
 
 
 def z3_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
-               mutexes: bool = True, step: int = 5, symmetry: bool = True) -> SatPlanner:
-    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step, symmetry)
+               mutexes: bool = True, step: int = 5, symmetry: bool = True,
+               guide: bool = True) -> SatPlanner:
+    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step, symmetry, guide)
 
 
 def pysat_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
-                  mutexes: bool = True, step: int = 5, symmetry: bool = True) -> SatPlanner:
-    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes, step, symmetry)
+                  mutexes: bool = True, step: int = 5, symmetry: bool = True,
+                  guide: bool = True) -> SatPlanner:
+    return SatPlanner("pysat", encoding, schedule, max_horizon, mutexes, step, symmetry, guide)

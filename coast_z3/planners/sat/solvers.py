@@ -37,6 +37,10 @@ class SatSolver(Protocol):
         """Conflicts met so far, over every solve call (a machine-independent measure of
         the search's work)."""
 
+    def set_phases(self, literals: Sequence[int]) -> None:
+        """Branch on each literal's variable with that sign first (a hint, not a clause:
+        the solver is free to flip it), from the next solve on."""
+
 
 def _remaining_ms(deadline: float | None) -> int | None:
     if deadline is None:
@@ -55,13 +59,22 @@ class Z3Solver:
 
     name = "z3"
 
-    def __init__(self, logic: str | None = "QF_FD", context=None) -> None:
+    #: Z3 SAT-core parameters for sequential encodings (``seq``, or ∃-step on a one-hand
+    #: task): the simplifier's probing and subsumption at every incremental check cost
+    #: 20-35 % on their long horizons (docs/benchmarks.md, session 9), while the parallel
+    #: gripper-10 ∃-step run is 1.4x *slower* without them, so only there.
+    SEQUENTIAL_PARAMS: dict[str, Any] = {"simplify.delay": 1000}
+
+    def __init__(self, logic: str | None = "QF_FD", context=None,
+                 params: dict[str, Any] | None = None) -> None:
         import z3
 
         self._z3 = z3
         # a Z3 context costs ~7-13 ms to make: a planner passes one for all its solvers
         self.ctx = context if context is not None else z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
+        for key, value in (params or {}).items():
+            self.solver.set(key, value)
         self.declared = 0
         self._model: Any = None  # a z3.ModelRef after a satisfiable solve
         self._core: list[int] = []
@@ -151,6 +164,16 @@ class Z3Solver:
     def failed_assumptions(self) -> list[int]:
         return list(self._core)
 
+    def set_phases(self, literals: Sequence[int]) -> None:
+        # Z3's initial values are its SAT core's phases (QF_FD; checked in the tests)
+        z3, ctx = self._z3, self.ctx.ref()
+        self._flush()
+        true, false = z3.BoolVal(True, self.ctx), z3.BoolVal(False, self.ctx)
+        solver = self.solver.solver
+        for lit in literals:
+            z3.Z3_solver_set_initial_value(ctx, solver, self.boolean(abs(lit)).as_ast(),
+                                           (true if lit > 0 else false).as_ast())
+
     def conflicts(self) -> int:
         stats = self.solver.statistics()
         names = list(stats.keys())  # a z3 Statistics object: names, then values by name
@@ -213,6 +236,9 @@ class PySatSolver:
 
     def failed_assumptions(self) -> list[int]:
         return list(self.solver.get_core() or ())
+
+    def set_phases(self, literals: Sequence[int]) -> None:
+        self.solver.set_phases(list(literals))
 
     def conflicts(self) -> int:
         return int((self.solver.accum_stats() or {}).get("conflicts", 0))

@@ -1,0 +1,208 @@
+"""A quick greedy plan to guide the SAT search: its length is a horizon known to be
+satisfiable, and its actions and states are the solver's phases at that horizon.
+
+Why: on long sequential tasks (the corridor-constrained shelf, 16-32 steps) the SAT planners
+spend seconds at horizons near the optimum, and even a satisfiable horizon with slack takes
+CaDiCaL ~1 s (docs/benchmarks.md). A greedy best-first search with the FF heuristic finds a
+plan in a few hundred expansions when the heuristic sees the constraints, and CDCL whose
+phases follow a model finds that model without conflicts. The plan returned is still the
+solver's: the phases are hints, every clause (raw Z3 callbacks included) stays in force.
+
+The constraints are honoured in the search itself (a successor that breaks a forbid, an
+invariant or a count is not generated; ``before`` is history-dependent, so the search is not
+run then), and the heuristic sees a ``forbid`` whose condition is a disjunction of negated
+facts as extra preconditions: the exactly-one rewriting (``ConstraintClauses.simplify``) turns
+the corridor rule's "some block on a tile in front" into "a tile in front not free", so the
+relaxed plan must free the corridor first. Without that the delete relaxation is blind to the
+rule (two steps: pick red, place it).
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Callable, Sequence
+
+from ...constraints.grounding import (
+    GroundBefore,
+    GroundConstraint,
+    GroundCount,
+    GroundForbid,
+    GroundInvariant,
+    evaluate,
+    facts_of,
+)
+from ...pddl.formula import Formula, Lit, Or
+from ...pddl.task import GroundTask
+
+_INF = 1 << 30
+
+
+def extra_preconditions(when: Formula) -> tuple[int, ...] | None:
+    """The facts an action needs true when ``forbid(action, when)`` holds and ``when`` is a
+    negated fact or a disjunction of negated facts of the current state; None otherwise."""
+    parts = when.parts if type(when) is Or else (when,)
+    out = []
+    for x in parts:
+        if type(x) is not Lit or x.positive or x.atom.offset != 0:
+            return None
+        out.append(x.atom.fact)
+    return tuple(out)
+
+
+class _Relaxed:
+    """The delete relaxation of the task with the forbid preconditions; FF's heuristic."""
+
+    def __init__(self, task: GroundTask, extra: dict[int, set[int]]) -> None:
+        pre: list[tuple[int, ...]] = []
+        add: list[tuple[int, ...]] = []
+        cost: list[int] = []
+        for i, a in enumerate(task.actions):
+            base = set(a.pre_pos) | extra.get(i, set())
+            pre.append(tuple(sorted(base)))
+            add.append(tuple(a.add))
+            cost.append(1)
+            for c in a.conditional:  # each conditional effect, its own relaxed operator
+                pre.append(tuple(sorted(base | set(c.cond_pos))))
+                add.append(tuple(c.add))
+                cost.append(0)  # counted with its action's unconditional operator
+        for ax in task.axioms:
+            pre.append(tuple(ax.body_pos))
+            add.append((ax.head,))
+            cost.append(0)
+        self.pre, self.add, self.cost = pre, add, cost
+        self.pre_of: list[list[int]] = [[] for _ in range(task.num_facts)]
+        for op, p in enumerate(pre):
+            for f in p:
+                self.pre_of[f].append(op)
+        self.free = [op for op, p in enumerate(pre) if not p]
+        self.goal = tuple(task.goal_pos)
+
+    def ff(self, state: frozenset[int]) -> int:
+        """FF's relaxed plan length from ``state`` (``_INF`` when the goal is unreachable)."""
+        pre, add, pre_of = self.pre, self.add, self.pre_of
+        unsat = [len(p) for p in pre]
+        supporter: dict[int, int] = {f: -1 for f in state}
+        layer = list(state)
+        for op in self.free:
+            for f in add[op]:
+                if f not in supporter:
+                    supporter[f] = op
+                    layer.append(f)
+        goal = self.goal
+        while layer and not all(g in supporter for g in goal):
+            nxt: list[int] = []
+            for f in layer:
+                for op in pre_of[f]:
+                    unsat[op] -= 1
+                    if unsat[op] == 0:
+                        for g in add[op]:
+                            if g not in supporter:
+                                supporter[g] = op
+                                nxt.append(g)
+            layer = nxt
+        if not all(g in supporter for g in goal):
+            return _INF
+        used: set[int] = set()
+        stack = [g for g in goal]
+        seen: set[int] = set()
+        while stack:
+            f = stack.pop()
+            if f in seen:
+                continue
+            seen.add(f)
+            op = supporter[f]
+            if op >= 0 and op not in used:
+                used.add(op)
+                stack.extend(pre[op])
+        return sum(self.cost[op] for op in used)
+
+
+class GreedyGuide:
+    """Greedy best-first search (FF heuristic) over the ground task under ground
+    constraints. ``simplify`` rewrites a forbid condition for the heuristic (see module)."""
+
+    def __init__(self, task: GroundTask, constraints: Sequence[GroundConstraint],
+                 simplify: Callable[[Formula], Formula] | None = None) -> None:
+        self.task = task
+        self.usable = not any(isinstance(c, GroundBefore) for c in constraints)
+        self.forbid: dict[int, list[Formula]] = {}
+        self.state_inv: list[Formula] = []
+        self.step_inv: list[Formula] = []
+        self.counts: list[tuple[bool, int, tuple[Formula, ...]]] = []
+        extra: dict[int, set[int]] = {}
+        for c in constraints:
+            if isinstance(c, GroundForbid):
+                for a, when in c.instances:
+                    self.forbid.setdefault(a, []).append(when)
+                    facts = extra_preconditions(simplify(when) if simplify else when)
+                    if facts is not None:
+                        extra.setdefault(a, set()).update(facts)
+            elif isinstance(c, GroundInvariant):
+                for x in c.formulas:
+                    (self.step_inv if facts_of(x, 1) else self.state_inv).append(x)
+            elif isinstance(c, GroundCount):
+                self.counts.extend((c.at_most, bound, xs) for bound, xs in c.entries)
+        self.relaxed = _Relaxed(task, extra)
+        self.expansions = 0
+
+    def _state_ok(self, s: frozenset[int]) -> bool:
+        if not all(evaluate(x, s) for x in self.state_inv):
+            return False
+        for at_most, bound, xs in self.counts:
+            n = sum(evaluate(x, s) for x in xs)
+            if (n > bound) if at_most else (n < bound):
+                return False
+        return True
+
+    def search(self, max_expansions: int, deadline: float | None = None
+               ) -> list[int] | None:
+        """A plan (action indices) found within ``max_expansions``, or None."""
+        if not self.usable:
+            return None
+        task = self.task
+        init = task.initial_state()
+        if not self._state_ok(init):
+            return None
+        h0 = self.relaxed.ff(init)
+        if h0 >= _INF:
+            return None
+        parent: dict[frozenset[int], tuple[frozenset[int] | None, int]] = {init: (None, -1)}
+        tick = 0
+        heap: list[tuple[int, int, frozenset[int]]] = [(h0, tick, init)]
+        actions = task.actions
+        forbid = self.forbid
+        while heap:
+            _, _, s = heapq.heappop(heap)
+            if task.goal_reached(s):
+                plan: list[int] = []
+                node: frozenset[int] | None = s
+                while node is not None:
+                    prev, index = parent[node]
+                    if index >= 0:
+                        plan.append(index)
+                    node = prev
+                plan.reverse()
+                return plan
+            self.expansions += 1
+            if self.expansions > max_expansions or (
+                    deadline is not None and self.expansions % 64 == 0
+                    and time.monotonic() > deadline):
+                return None
+            for i, action in enumerate(actions):
+                if not task.applicable(action, s):
+                    continue
+                t = task.apply(action, s)
+                if t in parent:
+                    continue
+                if any(evaluate(x, s, t) for x in forbid.get(i, ())):
+                    continue
+                if not all(evaluate(x, s, t) for x in self.step_inv) or not self._state_ok(t):
+                    continue
+                h = self.relaxed.ff(t)
+                if h >= _INF:
+                    continue
+                parent[t] = (s, i)
+                tick += 1
+                heapq.heappush(heap, (h, tick, t))
+        return None

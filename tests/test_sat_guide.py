@@ -1,0 +1,141 @@
+"""The greedy guide of the SAT planners (issue 17): a plan from a greedy search under the
+constraints gives the horizon to try and the assumptions that check it; the plan returned
+is still the solver's model and keeps every constraint, raw Z3 callbacks included."""
+
+import pytest
+
+from coast_z3.constraints import (
+    ConstraintBuilder,
+    ConstraintSet,
+    constraints_from_source,
+    violations,
+)
+from coast_z3.domains import classical
+from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
+from coast_z3.pddl.formula import And, Lit, Or, StepFact
+from coast_z3.planners import PlanStatus, create_planner
+from coast_z3.planners.sat.guide import GreedyGuide, extra_preconditions
+from coast_z3.planners.sat.planner import SatSession
+from coast_z3.planners.sat.solvers import SOLVERS
+
+
+def _long(blocks=8, seed=1):
+    domain = parse_domain(classical.domain_text("shelf"))
+    problem = parse_problem(classical.shelf_long(blocks, seed), domain)
+    rules = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+    return domain, problem, rules, ground(domain, problem)
+
+
+def _session(task, rules, solver="pysat"):
+    session = SatSession(task, solver, "exists")
+    session.sync(rules)
+    return session
+
+
+def test_extra_preconditions_read_only_negated_facts_of_the_state():
+    a, b = StepFact(3, 0), StepFact(5, 0)
+    assert extra_preconditions(Lit(a, False)) == (3,)
+    assert extra_preconditions(Or((Lit(a, False), Lit(b, False)))) == (3, 5)
+    assert extra_preconditions(Or((Lit(a, False), Lit(b, True)))) is None
+    assert extra_preconditions(And((Lit(a, False), Lit(b, False)))) is None
+    assert extra_preconditions(Lit(StepFact(3, 1), False)) is None  # the next state
+
+
+def test_guide_plan_keeps_the_corridor_and_its_heuristic_sees_the_rule():
+    domain, problem, rules, task = _long()
+    session = _session(task, rules)
+    grounded = [act.emitter.c for act in session.active.values()]
+    guide = GreedyGuide(task, grounded, session.helper.simplify)
+    plan = guide.search(2000)
+    assert plan is not None and guide.expansions <= 2000
+    actions = [task.actions[a] for a in plan]
+    assert validate_plan(domain, problem, actions).valid
+    assert not violations(rules, task, actions)
+    assert len(plan) >= 16  # 8-1 needs 16 steps under the corridor rule, 2 without it
+    init = task.initial_state()
+    # the rewritten rule makes "the tiles in front free" preconditions of the relaxation;
+    # without the rewriting the delete relaxation sees two steps (pick red, place it)
+    assert guide.relaxed.ff(init) > 2
+    assert GreedyGuide(task, grounded).relaxed.ff(init) == 2
+
+
+def test_guide_search_honours_a_budget_and_refuses_ordering_constraints():
+    domain, problem, rules, task = _long()
+    session = _session(task, rules)
+    grounded = [act.emitter.c for act in session.active.values()]
+    assert GreedyGuide(task, grounded, session.helper.simplify).search(3) is None
+    c = ConstraintBuilder(domain, problem)
+    c.before(c.action("pick", b="red"), c.action("place", b="?b"), id="red-first")
+    ordered = rules.with_constraints(*c.build().constraints)
+    session = _session(task, ordered)
+    grounded = [act.emitter.c for act in session.active.values()]
+    assert GreedyGuide(task, grounded, session.helper.simplify).search(2000) is None
+
+
+@pytest.mark.parametrize("solver", ["z3", "pysat"])
+def test_guided_search_needs_fewer_conflicts_and_its_plan_validates(solver):
+    domain, problem, rules, task = _long(7, 1)
+    guided = create_planner(solver)
+    guided.guide_after = 50  # (z3 meets only 181 conflicts here: guide it early)
+    plain = create_planner(solver, guide=False)
+    guided_result, plain_result = guided.solve(task, rules), plain.solve(task, rules)
+    for result in (guided_result, plain_result):
+        assert result.status is PlanStatus.SOLVED
+        assert validate_plan(domain, problem, result.plan).valid
+        assert not violations(rules, task, result.plan)
+    assert guided_result.stats["guide_expansions"] > 0
+    assert plain_result.stats["guide_expansions"] == 0
+    assert guided_result.stats["conflicts"] < plain_result.stats["conflicts"]
+
+
+def test_no_guide_on_parallel_tasks_or_easy_ones():
+    domain = parse_domain(classical.domain_text("gripper"))
+    task = ground(domain, parse_problem(classical.gripper(10), domain))
+    assert not SatSession(task, "pysat", "exists").encoding.sequential  # two grippers
+    assert SatSession(task, "pysat", "seq").encoding.sequential
+    assert create_planner("pysat").solve(task).stats["guide_expansions"] == 0
+    _, _, rules, long_task = _long()
+    assert SatSession(long_task, "pysat", "exists").encoding.sequential  # one hand
+    domain = parse_domain(classical.domain_text("shelf"))
+    problem = parse_problem(classical.shelf(4, seed=0), domain)
+    easy = create_planner("pysat").solve(ground(domain, problem))
+    assert easy.status.solved and easy.stats["guide_expansions"] == 0
+
+
+def test_a_raw_callback_that_refuses_the_guide_plan_is_kept():
+    """The guide cannot see raw Z3 callbacks: the solver's check of its plan fails, the
+    horizon is not recorded as unsatisfiable, and the search goes on to a plan that keeps
+    the callback."""
+    domain, problem, rules, task = _long(7, 1)
+    session = _session(task, rules)
+    grounded = [act.emitter.c for act in session.active.values()]
+    plan = GreedyGuide(task, grounded, session.helper.simplify).search(2000)
+    first = task.actions[plan[0]]
+    c = ConstraintBuilder(domain, problem)
+
+    @c.z3
+    def not_first(step, v):
+        import z3
+
+        return z3.Not(v.action(first.name, *first.args)) if step == 0 else True
+
+    raw = ConstraintSet(rules.constraints, c.build().callbacks, rules.source)
+    planner = create_planner("z3")
+    planner.guide_after = 50
+    result = planner.solve(task, raw)
+    assert result.status is PlanStatus.SOLVED, result.reason
+    assert result.plan[0] != first
+    assert validate_plan(domain, problem, result.plan).valid
+    assert not violations(rules, task, result.plan)
+    assert result.stats["guide_expansions"] > 0
+    assert not planner.session.known_unsat(len(plan))
+
+
+@pytest.mark.parametrize("solver", ["z3", "pysat"])
+@pytest.mark.parametrize("odd", [True, False])
+def test_phases_steer_the_model(solver, odd):
+    s = SOLVERS[solver]()
+    s.add([[1, 2, 3, 4, 5, 6]], 6)  # any nonempty assignment is a model
+    s.set_phases([v if (v % 2 == 1) == odd else -v for v in range(1, 7)])
+    assert s.solve([], None)
+    assert s.true_among(range(1, 7)) == ({1, 3, 5} if odd else {2, 4, 6})
