@@ -47,7 +47,7 @@ def test_guide_plan_keeps_the_corridor_and_its_heuristic_sees_the_rule():
     grounded = [act.emitter.c for act in session.active.values()]
     guide = GreedyGuide(task, grounded, session.helper.simplify)
     plan = guide.search(2000)
-    assert plan is not None and guide.expansions <= 2000
+    assert plan is not None and guide.evaluations <= 2001
     actions = [task.actions[a] for a in plan]
     assert validate_plan(domain, problem, actions).valid
     assert not violations(rules, task, actions)

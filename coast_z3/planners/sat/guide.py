@@ -145,6 +145,7 @@ class GreedyGuide:
                 self.counts.extend((c.at_most, bound, xs) for bound, xs in c.entries)
         self.relaxed = _Relaxed(task, extra)
         self.expansions = 0
+        self.evaluations = 0
 
     def _state_ok(self, s: frozenset[int]) -> bool:
         if not all(evaluate(x, s) for x in self.state_inv):
@@ -155,9 +156,12 @@ class GreedyGuide:
                 return False
         return True
 
-    def search(self, max_expansions: int, deadline: float | None = None
+    def search(self, max_evaluations: int, deadline: float | None = None
                ) -> list[int] | None:
-        """A plan (action indices) found within ``max_expansions``, or None."""
+        """A plan (action indices) found within ``max_evaluations`` of the heuristic (the
+        search's cost in Python: each is a relaxed exploration of the whole task), or None.
+        Eager evaluation: lazy (a successor valued by its parent until taken) needed 10-20x
+        the expansions on the long shelf tasks (1,200-5,000 against 130-210)."""
         if not self.usable:
             return None
         task = self.task
@@ -165,6 +169,7 @@ class GreedyGuide:
         if not self._state_ok(init):
             return None
         h0 = self.relaxed.ff(init)
+        self.evaluations += 1
         if h0 >= _INF:
             return None
         parent: dict[frozenset[int], tuple[frozenset[int] | None, int]] = {init: (None, -1)}
@@ -185,9 +190,8 @@ class GreedyGuide:
                 plan.reverse()
                 return plan
             self.expansions += 1
-            if self.expansions > max_expansions or (
-                    deadline is not None and self.expansions % 64 == 0
-                    and time.monotonic() > deadline):
+            if self.evaluations > max_evaluations or (
+                    deadline is not None and time.monotonic() > deadline):
                 return None
             for i, action in enumerate(actions):
                 if not task.applicable(action, s):
@@ -200,6 +204,7 @@ class GreedyGuide:
                 if not all(evaluate(x, s, t) for x in self.step_inv) or not self._state_ok(t):
                     continue
                 h = self.relaxed.ff(t)
+                self.evaluations += 1
                 if h >= _INF:
                     continue
                 parent[t] = (s, i)

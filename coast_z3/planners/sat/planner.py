@@ -330,13 +330,13 @@ class SatSession:
                 self.activations += 1
             self.encode_s += time.perf_counter() - t0
 
-    def guide(self, max_expansions: int, deadline: float | None = None) -> list[int] | None:
+    def guide(self, max_evaluations: int, deadline: float | None = None) -> list[int] | None:
         """A greedy plan under the active declarative constraints, lazy ones included (see
-        :mod:`.guide`), or None within ``max_expansions``; raw Z3 callbacks are not seen by
+        :mod:`.guide`), or None within ``max_evaluations``; raw Z3 callbacks are not seen by
         it (the solver still enforces them)."""
         grounded = [act.emitter.c for act in self.active.values() if act.emitter is not None]
         guide = GreedyGuide(self.task, grounded, self.helper.simplify)
-        plan = guide.search(max_expansions, deadline)
+        plan = guide.search(max_evaluations, deadline)
         self.guide_expansions += guide.expansions
         return plan
 
@@ -480,7 +480,10 @@ class SatPlanner:
         # the greedy guide of the interleaved schedule (.guide): bounded in expansions (the
         # same on any machine) and in seconds (a task of 10k actions expands slowly)
         self.guide = guide
-        self.guide_expansions = 2000
+        # work = heuristic evaluations x ground actions (each evaluation explores them all):
+        # the long shelf tasks need 300-420 evaluations of 192-216 actions (30-50 ms);
+        # blocksworld-16, where greedy search needs thousands, gives up after ~0.1 s
+        self.guide_work = 250_000
         self.guide_seconds = 1.0
         self.guide_after = 500  # conflicts in one call before the guide runs
         self.session: SatSession | None = None
@@ -676,7 +679,8 @@ class SatPlanner:
         values closely (the long shelf tasks: 1,600-4,000 conflicts at the plan's horizon
         with phases, where CaDiCaL needed 8-300)."""
         limit = time.monotonic() + self.guide_seconds
-        plan = session.guide(self.guide_expansions,
+        evaluations = max(100, self.guide_work // max(1, len(session.task.actions)))
+        plan = session.guide(evaluations,
                              limit if deadline is None else min(deadline, limit))
         if plan is None or len(plan) > self.max_horizon or session.known_unsat(len(plan)):
             return None
