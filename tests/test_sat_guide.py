@@ -74,9 +74,9 @@ def test_guide_search_honours_a_budget_and_refuses_ordering_constraints():
 
 @pytest.mark.parametrize("solver", ["z3", "pysat"])
 def test_guided_search_needs_fewer_conflicts_and_its_plan_validates(solver):
-    domain, problem, rules, task = _long(7, 1)
+    domain, problem, rules, task = _long(7, 3)
     guided = create_planner(solver)
-    guided.guide_after = 50  # (z3 meets only 181 conflicts here: guide it early)
+    guided.round_budget = 50  # (z3 meets 568 conflicts here: guide it early)
     plain = create_planner(solver, guide=False)
     guided_result, plain_result = guided.solve(task, rules), plain.solve(task, rules)
     for result in (guided_result, plain_result):
@@ -106,7 +106,7 @@ def test_a_raw_callback_that_refuses_the_guide_plan_is_kept():
     """The guide cannot see raw Z3 callbacks: the solver's check of its plan fails, the
     horizon is not recorded as unsatisfiable, and the search goes on to a plan that keeps
     the callback."""
-    domain, problem, rules, task = _long(7, 1)
+    domain, problem, rules, task = _long(7, 3)
     session = _session(task, rules)
     grounded = [act.emitter.c for act in session.active.values()]
     plan = GreedyGuide(task, grounded, session.helper.simplify).search(2000)
@@ -121,7 +121,7 @@ def test_a_raw_callback_that_refuses_the_guide_plan_is_kept():
 
     raw = ConstraintSet(rules.constraints, c.build().callbacks, rules.source)
     planner = create_planner("z3")
-    planner.guide_after = 50
+    planner.round_budget = 50
     result = planner.solve(task, raw)
     assert result.status is PlanStatus.SOLVED, result.reason
     assert result.plan[0] != first

@@ -485,7 +485,7 @@ class SatPlanner:
         # blocksworld-16, where greedy search needs thousands, gives up after ~0.1 s
         self.guide_work = 250_000
         self.guide_seconds = 1.0
-        self.guide_after = 500  # conflicts in one call before the guide runs
+        self.round_budget = 4000  # interleaved: conflicts of the first open horizon a round
         self.session: SatSession | None = None
         self._context = None
         if schedule != "interleaved":
@@ -617,7 +617,7 @@ class SatPlanner:
         ``budget * gamma**i`` per round. A hard unsatisfiable horizon then no longer blocks
         an easy satisfiable one further out, and everything learned on one horizon's
         clauses helps the others (they share the solver)."""
-        step, window, gamma, budget = self.step, 8, 0.8, 4000
+        step, window, gamma, budget = self.step, 8, 0.8, self.round_budget
         # every horizon below one step (short plans stay short), then every step-th one
         candidates = sorted(set(range(0, min(step, self.max_horizon + 1)))
                             | set(range(0, self.max_horizon + 1, step)))
@@ -636,13 +636,11 @@ class SatPlanner:
                 spent = session.solver.conflicts() - start
                 if deadline is not None and time.monotonic() > deadline:
                     return Search(Outcome.TIMEOUT, horizon, calls, spent)
-                conflicts = max(200, int(budget * gamma ** rank))
+                conflicts = max(min(200, budget), int(budget * gamma ** rank))
                 if conflict_budget is not None:
                     if spent >= conflict_budget:
                         return Search(Outcome.BUDGET, horizon, calls, spent)
                     conflicts = min(conflicts, conflict_budget - spent)
-                if not guided:
-                    conflicts = min(conflicts, self.guide_after)
                 last = horizon
                 answer = session.solve(horizon, deadline, conflicts)
                 calls += 1
@@ -653,8 +651,10 @@ class SatPlanner:
                     pending.remove(horizon)
                 elif not guided and (conflict_budget is None or conflict_budget
                                      > session.solver.conflicts() - start):
-                    # the first horizon that met guide_after conflicts: the task is hard
-                    # enough for a greedy plan to pay (see .guide); easy ones never get here
+                    # the first horizon that ran out of its budget: the task is hard enough
+                    # for a greedy plan to pay (see .guide); easy ones never get here. Why
+                    # not sooner, with a smaller first budget: that changed the schedule of
+                    # the tasks where the guide fails, and blocksworld-20 took 1.9x longer
                     guided = True
                     left = (None if conflict_budget is None
                             else conflict_budget - (session.solver.conflicts() - start))
