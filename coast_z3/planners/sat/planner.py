@@ -36,7 +36,7 @@ from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding, EncodingTimeout
 from .guide import GreedyGuide
 from .postprocess import PlanChecker, eliminate_actions
-from .solvers import SOLVERS, Z3Solver
+from .solvers import SOLVERS
 
 
 class Outcome(enum.Enum):
@@ -107,11 +107,8 @@ class SatSession:
         self.invariant_time_s = time.perf_counter() - t0
         self.encoding = Encoding(task, encoding, self.groups, symmetry=symmetry,
                                  deadline=deadline)
-        if solver == "z3":
-            params = Z3Solver.SEQUENTIAL_PARAMS if self.encoding.sequential else None
-            self.solver: Any = Z3Solver(context=context, params=params)
-        else:
-            self.solver = SOLVERS[solver]()
+        self.solver = (SOLVERS[solver](context=context) if context is not None
+                       else SOLVERS[solver]())
         self.solver_name = solver
         self.helper = ConstraintClauses(self.encoding)
         self.active: dict[str, _Active] = {}

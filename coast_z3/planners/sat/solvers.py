@@ -59,22 +59,13 @@ class Z3Solver:
 
     name = "z3"
 
-    #: Z3 SAT-core parameters for sequential encodings (``seq``, or ∃-step on a one-hand
-    #: task): the simplifier's probing and subsumption at every incremental check cost
-    #: 20-35 % on their long horizons (docs/benchmarks.md, session 9), while the parallel
-    #: gripper-10 ∃-step run is 1.4x *slower* without them, so only there.
-    SEQUENTIAL_PARAMS: dict[str, Any] = {"simplify.delay": 1000}
-
-    def __init__(self, logic: str | None = "QF_FD", context=None,
-                 params: dict[str, Any] | None = None) -> None:
+    def __init__(self, logic: str | None = "QF_FD", context=None) -> None:
         import z3
 
         self._z3 = z3
         # a Z3 context costs ~7-13 ms to make: a planner passes one for all its solvers
         self.ctx = context if context is not None else z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
-        for key, value in (params or {}).items():
-            self.solver.set(key, value)
         self.declared = 0
         self._model: Any = None  # a z3.ModelRef after a satisfiable solve
         self._core: list[int] = []
