@@ -676,7 +676,8 @@ class SatPlanner:
         values closely (the long shelf tasks: 1,600-4,000 conflicts at the plan's horizon
         with phases, where CaDiCaL needed 8-300)."""
         limit = time.monotonic() + self.guide_seconds
-        evaluations = max(100, self.guide_work // max(1, len(session.task.actions)))
+        # (floor 20, not 100: COAST's Shelf rewrite, 10.8k actions, gets 23 evaluations)
+        evaluations = max(20, self.guide_work // max(1, len(session.task.actions)))
         plan = session.guide(evaluations,
                              limit if deadline is None else min(deadline, limit))
         if plan is None or len(plan) > self.max_horizon or session.known_unsat(len(plan)):
