@@ -37,6 +37,10 @@ class SatSolver(Protocol):
         """Conflicts met so far, over every solve call (a machine-independent measure of
         the search's work)."""
 
+    def set_phases(self, literals: Sequence[int]) -> None:
+        """Branch on each literal's variable with that sign first (a hint, not a clause:
+        the solver is free to flip it), from the next solve on."""
+
 
 def _remaining_ms(deadline: float | None) -> int | None:
     if deadline is None:
@@ -151,6 +155,16 @@ class Z3Solver:
     def failed_assumptions(self) -> list[int]:
         return list(self._core)
 
+    def set_phases(self, literals: Sequence[int]) -> None:
+        # Z3's initial values are its SAT core's phases (QF_FD; checked in the tests)
+        z3, ctx = self._z3, self.ctx.ref()
+        self._flush()
+        true, false = z3.BoolVal(True, self.ctx), z3.BoolVal(False, self.ctx)
+        solver = self.solver.solver
+        for lit in literals:
+            z3.Z3_solver_set_initial_value(ctx, solver, self.boolean(abs(lit)).as_ast(),
+                                           (true if lit > 0 else false).as_ast())
+
     def conflicts(self) -> int:
         stats = self.solver.statistics()
         names = list(stats.keys())  # a z3 Statistics object: names, then values by name
@@ -213,6 +227,9 @@ class PySatSolver:
 
     def failed_assumptions(self) -> list[int]:
         return list(self.solver.get_core() or ())
+
+    def set_phases(self, literals: Sequence[int]) -> None:
+        self.solver.set_phases(list(literals))
 
     def conflicts(self) -> int:
         return int((self.solver.accum_stats() or {}).get("conflicts", 0))
