@@ -97,6 +97,22 @@ def test_a_stream_that_raises_is_an_error_naming_it():
     assert counted.plan is None and counted.stats["stream_errors"]
 
 
+def test_a_cost_function_that_raises_is_an_error_naming_it():
+    """PDDLStream's wild example divides by zero in its cost function when a split lands on
+    an end (one run in thirty): it was a bare ZeroDivisionError from deep in the replay."""
+    domain = DOMAIN.replace("(:functions (Cost))", "(:functions (Dist ?a ?b))").replace(
+        "(increase (total-cost) (Cost))", "(increase (total-cost) (Dist ?a ?b))")
+    streams = STREAMS.replace("(:stream test-good", "(:function (Dist ?a ?b) "
+                              "(and (Pos ?a) (Pos ?b)))\n  (:stream test-good")
+    stream_map = {"sample-pos": from_fn(lambda a: (a + 1,)),
+                  "test-good": from_test(lambda p: p >= 1),
+                  "Dist": lambda a, b: 1.0 / (b - a - 1)}
+    problem = PDDLProblem(domain, {}, streams, stream_map, [("Pos", 0), ("At", 0)],
+                          ("Reached",))
+    with pytest.raises(StreamFunctionError, match="dist.*ZeroDivisionError.*0, 1"):
+        coast_z3.solve(problem, max_time=60)
+
+
 def test_plan_constraints_skeletons_are_followed():
     # two ways to a good position: straight to 3, or by 1 (any order) -- the skeleton says
     # which; "?x" must be one object throughout, "*" anything

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..errors import StreamFunctionError
 from ..pddl.model import AndEffect, FunctionTerm, IncreaseCost, When
 from ..streams.language import Action
 from ..streams.problem import LoadedProblem
@@ -41,7 +42,11 @@ def function_value(loaded: LoadedProblem, name: str, values: list) -> float:
     """A stream.pddl ``:function`` on real values; a function given a value in init
     (``Equal(('Cost',), 2.0)``) that value; other functions: PDDLStream's unit 1."""
     if name in {f.name for f in loaded.streams.functions}:
-        return float(loaded.stream_map[name](*values))
+        try:
+            return float(loaded.stream_map[name](*values))
+        except Exception as exc:  # the user's function: say which one, on what
+            raise StreamFunctionError(f"function {name!r} raised {type(exc).__name__}: "
+                                      f"{exc} on inputs {values!r}") from exc
     if loaded.numeric:
         term = FunctionTerm(name, tuple(loaded.session.intern(v) for v in values))
         return loaded.numeric.get(term, 1.0)
