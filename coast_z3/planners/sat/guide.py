@@ -23,17 +23,10 @@ import heapq
 import time
 from collections.abc import Callable, Sequence
 
-from ...constraints.grounding import (
-    GroundBefore,
-    GroundConstraint,
-    GroundCount,
-    GroundForbid,
-    GroundInvariant,
-    evaluate,
-    facts_of,
-)
+from ...constraints.grounding import GroundConstraint
 from ...pddl.formula import Formula, Lit, Or
 from ...pddl.task import GroundTask
+from .postprocess import PlanChecker
 
 _INF = 1 << 30
 
@@ -125,36 +118,18 @@ class GreedyGuide:
     def __init__(self, task: GroundTask, constraints: Sequence[GroundConstraint],
                  simplify: Callable[[Formula], Formula] | None = None) -> None:
         self.task = task
-        self.usable = not any(isinstance(c, GroundBefore) for c in constraints)
-        self.forbid: dict[int, list[Formula]] = {}
-        self.state_inv: list[Formula] = []
-        self.step_inv: list[Formula] = []
-        self.counts: list[tuple[bool, int, tuple[Formula, ...]]] = []
+        # the constraints checked on every successor, as on a plan (postprocess)
+        self.checker = PlanChecker(task, constraints)
+        self.usable = not self.checker.befores
         extra: dict[int, set[int]] = {}
-        for c in constraints:
-            if isinstance(c, GroundForbid):
-                for a, when in c.instances:
-                    self.forbid.setdefault(a, []).append(when)
-                    facts = extra_preconditions(simplify(when) if simplify else when)
-                    if facts is not None:
-                        extra.setdefault(a, set()).update(facts)
-            elif isinstance(c, GroundInvariant):
-                for x in c.formulas:
-                    (self.step_inv if facts_of(x, 1) else self.state_inv).append(x)
-            elif isinstance(c, GroundCount):
-                self.counts.extend((c.at_most, bound, xs) for bound, xs in c.entries)
+        for a, whens in self.checker.forbid.items():
+            for when in whens:
+                facts = extra_preconditions(simplify(when) if simplify else when)
+                if facts is not None:
+                    extra.setdefault(a, set()).update(facts)
         self.relaxed = _Relaxed(task, extra)
         self.expansions = 0
         self.evaluations = 0
-
-    def _state_ok(self, s: frozenset[int]) -> bool:
-        if not all(evaluate(x, s) for x in self.state_inv):
-            return False
-        for at_most, bound, xs in self.counts:
-            n = sum(evaluate(x, s) for x in xs)
-            if (n > bound) if at_most else (n < bound):
-                return False
-        return True
 
     def search(self, max_evaluations: int, deadline: float | None = None
                ) -> list[int] | None:
@@ -166,7 +141,8 @@ class GreedyGuide:
             return None
         task = self.task
         init = task.initial_state()
-        if not self._state_ok(init):
+        checker = self.checker
+        if not checker.state_ok(init):
             return None
         h0 = self.relaxed.ff(init)
         self.evaluations += 1
@@ -176,7 +152,6 @@ class GreedyGuide:
         tick = 0
         heap: list[tuple[int, int, frozenset[int]]] = [(h0, tick, init)]
         actions = task.actions
-        forbid = self.forbid
         while heap:
             _, _, s = heapq.heappop(heap)
             if task.goal_reached(s):
@@ -199,9 +174,7 @@ class GreedyGuide:
                 t = task.apply(action, s)
                 if t in parent:
                     continue
-                if any(evaluate(x, s, t) for x in forbid.get(i, ())):
-                    continue
-                if not all(evaluate(x, s, t) for x in self.step_inv) or not self._state_ok(t):
+                if not checker.step_ok(i, s, t) or not checker.state_ok(t):
                     continue
                 h = self.relaxed.ff(t)
                 self.evaluations += 1

@@ -26,14 +26,18 @@ from ...pddl.task import GroundTask
 
 
 class PlanChecker:
-    """Ground constraints evaluated on the states of a sequential plan."""
+    """Ground constraints evaluated on the states of a sequential plan: per state
+    (:meth:`state_ok`: state invariants, counts), per step (:meth:`step_ok`: the action's
+    forbids, transition invariants) and over the whole plan (:meth:`ok`, with ``before``).
+    The greedy guide (:mod:`.guide`) checks its successors with the same two methods."""
 
     def __init__(self, task: GroundTask, constraints: Sequence[GroundConstraint],
                  opaque: bool = False) -> None:
         self.task = task
         self.opaque = opaque  # constraints we cannot evaluate: never change the plan
         self.forbid: dict[int, list] = defaultdict(list)
-        self.invariants: list = []
+        self.state_invariants: list = []
+        self.step_invariants: list = []  # over a state and its successor
         self.counts: list[GroundCount] = []
         self.befores: list[GroundBefore] = []
         for c in constraints:
@@ -41,28 +45,35 @@ class PlanChecker:
                 for a, when in c.instances:
                     self.forbid[a].append(when)
             elif isinstance(c, GroundInvariant):
-                self.invariants.extend((x, bool(facts_of(x, 1))) for x in c.formulas)
+                for x in c.formulas:
+                    (self.step_invariants if facts_of(x, 1) else
+                     self.state_invariants).append(x)
             elif isinstance(c, GroundCount):
                 self.counts.append(c)
             elif isinstance(c, GroundBefore):
                 self.befores.append(c)
 
-    def ok(self, plan: Sequence[int], states: Sequence[frozenset[int]]) -> bool:
-        for t, a in enumerate(plan):
-            if any(evaluate(x, states[t], states[t + 1]) for x in self.forbid.get(a, ())):
-                return False
-        for x, transition in self.invariants:
-            if transition:
-                if not all(evaluate(x, states[t], states[t + 1]) for t in range(len(plan))):
-                    return False
-            elif not all(evaluate(x, s) for s in states):
-                return False
+    def state_ok(self, s: frozenset[int]) -> bool:
+        if not all(evaluate(x, s) for x in self.state_invariants):
+            return False
         for c in self.counts:
             for bound, formulas in c.entries:
-                for s in states:
-                    n = sum(evaluate(x, s) for x in formulas)
-                    if (n > bound) if c.at_most else (n < bound):
-                        return False
+                n = sum(evaluate(x, s) for x in formulas)
+                if (n > bound) if c.at_most else (n < bound):
+                    return False
+        return True
+
+    def step_ok(self, a: int, s: frozenset[int], t: frozenset[int]) -> bool:
+        """Action ``a`` from state ``s`` to ``t``."""
+        if any(evaluate(x, s, t) for x in self.forbid.get(a, ())):
+            return False
+        return all(evaluate(x, s, t) for x in self.step_invariants)
+
+    def ok(self, plan: Sequence[int], states: Sequence[frozenset[int]]) -> bool:
+        if not all(self.step_ok(a, states[t], states[t + 1]) for t, a in enumerate(plan)):
+            return False
+        if not all(self.state_ok(s) for s in states):
+            return False
         for before in self.befores:
             for firsts, seconds in before.entries:
                 first_set, second_set = set(firsts), set(seconds)
