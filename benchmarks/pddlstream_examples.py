@@ -37,6 +37,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from coast_z3.jsonl import open_for_append, read_jsonl
+
 #: the examples issue 12 asks to run (script, arguments)
 TARGETS = ("advanced/adl/run.py", "advanced/counting/run.py", "advanced/defer/run.py",
            "advanced/exogenous/run.py", "advanced/fluent/run.py", "advanced/wild/run.py",
@@ -99,18 +101,6 @@ def _table(rows: list[dict], targets: list[str]) -> None:
         print(f"| {target} | {' | '.join(cells)} | {ratio} |")
 
 
-def load_rows(path: Path) -> list[dict]:
-    """The rows of an earlier run; a last line cut by an interruption is dropped."""
-    rows = []
-    with open(path) as f:
-        for line in f:
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return rows
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -137,8 +127,8 @@ def main() -> int:
         return 2
     targets = [t for t in TARGETS if not args.only or any(s in t for s in args.only)]
     done: list[dict] = []
-    if args.out and Path(args.out).exists():
-        done = load_rows(Path(args.out))
+    if args.out:
+        done = read_jsonl(args.out, missing_ok=True)
     have = {(r["example"], r["planner"], r["run"]) for r in done}
     commit = _commit()
     reference = args.reference_python or args.python
@@ -164,7 +154,7 @@ def main() -> int:
                     print(f"{target:34s} {planner:10s} run {run}: solved={row['solved']} "
                           f"{row['wall_s']:.2f} s", flush=True)
                     if args.out:
-                        with open(args.out, "a") as f:
+                        with open_for_append(args.out) as f:  # a torn last row cut first
                             f.write(json.dumps(row) + "\n")
     _table(done, targets)
     return 0

@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from coast_z3.jsonl import open_for_append, read_jsonl
 from coast_z3.refine.solve import solve
 
 
@@ -33,18 +34,6 @@ def _indices(text: str) -> list[int]:
     return out
 
 
-def load_rows(path: Path) -> list[dict]:
-    """The rows of an earlier run; a last line cut by an interruption is dropped."""
-    rows = []
-    with open(path) as f:
-        for line in f:
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return rows
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -54,8 +43,8 @@ def main() -> int:
     ap.add_argument("--out")
     args = ap.parse_args()
     rows: list[dict] = []
-    if args.out and Path(args.out).exists():
-        rows = load_rows(Path(args.out))
+    if args.out:
+        rows = read_jsonl(args.out, missing_ok=True)
     done = {(r["domain"], r["index"], r["shared"]) for r in rows}
     with tempfile.TemporaryDirectory(prefix="shared-outputs-") as work:
         for name in args.domains:
@@ -81,7 +70,7 @@ def main() -> int:
                     rows.append(row)
                     print(json.dumps(row), flush=True)
                     if args.out:
-                        with open(args.out, "a") as f:
+                        with open_for_append(args.out) as f:  # a torn last row cut first
                             f.write(json.dumps(row) + "\n")
     print("\n| domain | own: solved | failures | median total s | shared: solved | failures "
           "| median total s | median shared / own |\n|---|---:|---:|---:|---:|---:|---:|---:|")

@@ -6,6 +6,8 @@ import importlib.util
 import json
 from pathlib import Path
 
+from coast_z3.jsonl import read_jsonl
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -92,7 +94,7 @@ def test_shared_outputs_benchmark_runs_both_ways_and_resumes(tmp_path, monkeypat
     monkeypatch.setattr("sys.argv", ["shared_outputs.py", "--domains", "packing",
                                      "--indices", "0", "--max-time", "60", "--out", str(out)])
     assert bench.main() == 0
-    rows = bench.load_rows(out)
+    rows = read_jsonl(out)
     assert [(r["index"], r["shared"], r["solved"]) for r in rows] == [(0, False, True),
                                                                      (0, True, True)]
     assert rows[1]["optimistic_results"] < rows[0]["optimistic_results"]
@@ -100,7 +102,7 @@ def test_shared_outputs_benchmark_runs_both_ways_and_resumes(tmp_path, monkeypat
     with open(out, "a") as f:
         f.write('{"domain": "pack')  # cut by an interruption
     assert bench.main() == 0  # resumes: nothing left to run
-    assert len(bench.load_rows(out)) == 2
+    assert len(read_jsonl(out)) == 2
 
 
 def test_pddlstream_examples_benchmark_needs_a_built_checkout(tmp_path, monkeypatch, capsys):
