@@ -50,8 +50,8 @@ class StreamResult:
     #: relied on in); None: the state of the first step relying on it
     step: int | None = None
     #: its outputs are the stream's shared optimistic objects (PDDLStream's default
-    #: ``PartialInputs(unique=False)``): a plan relying on it is planned again once the
-    #: instance has outputs of its own (see :func:`instantiate`), never sampled as it is
+    #: ``PartialInputs(unique=False)``): a plan relying on it is renamed onto the
+    #: instance's own outputs, or planned again, before it is sampled (:func:`refine_shared`)
     shared: bool = False
 
     @property
@@ -151,8 +151,9 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
     Why: with an object per instance the instances multiply level by level (PDDLStream's
     kitchen: every motion between every pair of the poses the other streams promise, 11,775
     results at three levels); shared, the poses of a stream are one object and the levels
-    stay small. A plan over shared objects is not sampled: the instances it relies on are
-    refined and the task planned again, as PDDLStream does."""
+    stay small. A plan over shared objects is not sampled as it is: the instances it relies
+    on are refined (:func:`refine_shared`) and the plan renamed onto their own outputs, or
+    planned again (``coast_z3.refine.loop``)."""
     copies = copies or {}
     shared = shared or {}
     names = {} if names is None else names
@@ -166,6 +167,7 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
     certified_by: dict[Atom, StreamResult] = {}
     seen: set[tuple[str, tuple[str, ...]]] = set()
     depths: dict[str, int] = {}  # an optimistic object -> the streams it is made through
+    refined_streams = {name for name, _ in refined}
     declared = streams.streams + rule_streams(streams)
     for level in range(max_level):
         new_results: list[StreamResult] = []
@@ -176,11 +178,11 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
         # its chain of streams, which the level bound still bounds (PDDLStream's counting:
         # else refined chains of increments grow without end, one per failed plan)
         closing = False
+        added = 0  # new_results[:added] have their certified facts in ``facts``
         while True:
             made = len(new_results)
             for stream in declared:
-                if closing and stream.outputs and not any(
-                        name == stream.name for name, _ in refined):
+                if closing and stream.outputs and stream.name not in refined_streams:
                     continue
                 for binding in _bindings(list(stream.domain), index, {}):
                     if any(v not in binding for v in stream.inputs):
@@ -220,21 +222,12 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                         break
             if not refined or len(new_results) == made:
                 break
-            for result in new_results[made:]:
-                for atom in result.certified:
-                    if atom not in facts:
-                        facts.add(atom)
-                        index[atom.predicate].append(atom.args)
-                        certified_by[atom] = result
+            _add_certified(new_results[added:], facts, index, certified_by)
+            added = len(new_results)
             closing = True
         if not new_results:
             break
-        for result in new_results:
-            for atom in result.certified:
-                if atom not in facts:
-                    facts.add(atom)
-                    index[atom.predicate].append(atom.args)
-                    certified_by[atom] = result
+        _add_certified(new_results[added:], facts, index, certified_by)
         results.extend(new_results)
         if len(results) >= max_results:
             LOG.warning("the optimistic instantiation stopped at %d results in level %d of "
@@ -242,6 +235,19 @@ def instantiate(streams: StreamPDDL, init: Iterable[Atom], session: Session,
                         "cannot be found", len(results), level + 1, max_level)
             return OptimisticFacts(tuple(results), frozenset(facts), certified_by, True)
     return OptimisticFacts(tuple(results), frozenset(facts), certified_by)
+
+
+def _add_certified(new: Sequence[StreamResult], facts: set[Atom],
+                   index: dict[str, list[tuple[str, ...]]],
+                   certified_by: dict[Atom, StreamResult]) -> None:
+    """Each result's certified facts into the known facts, the join index and, for a fact
+    new here, ``certified_by`` (the first result to certify a fact stands for it)."""
+    for result in new:
+        for atom in result.certified:
+            if atom not in facts:
+                facts.add(atom)
+                index[atom.predicate].append(atom.args)
+                certified_by[atom] = result
 
 
 def refine_shared(ordered: Sequence[StreamResult], optimistic: OptimisticFacts,
