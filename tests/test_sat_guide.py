@@ -1,6 +1,7 @@
 """The greedy guide of the SAT planners (issue 17): a plan from a greedy search under the
-constraints gives the horizon to try and the assumptions that check it; the plan returned
-is still the solver's model and keeps every constraint, raw Z3 callbacks included."""
+constraints is taken as it is when it keeps every declarative constraint; with a raw Z3
+callback the solver checks it at its length with its actions assumed, and the plan returned
+keeps every constraint, raw Z3 callbacks included."""
 
 import pytest
 
@@ -128,7 +129,42 @@ def test_a_raw_callback_that_refuses_the_guide_plan_is_kept():
     assert validate_plan(domain, problem, result.plan).valid
     assert not violations(rules, task, result.plan)
     assert result.stats["guide_expansions"] > 0
+    assert result.stats["guide_plans_taken"] == 0  # only the solver can evaluate the callback
     assert not planner.session.known_unsat(len(plan))
+
+
+@pytest.mark.parametrize("solver", ["z3", "pysat"])
+def test_a_guide_plan_that_keeps_the_constraints_is_taken_without_a_solver_call(solver):
+    domain, problem, rules, task = _long(7, 3)
+    results = {}
+    for take in (True, False):
+        planner = create_planner(solver)
+        planner.round_budget = 50
+        planner.take_guided = take
+        results[take] = result = planner.solve(task, rules)
+        assert result.status is PlanStatus.SOLVED, result.reason
+        assert validate_plan(domain, problem, result.plan).valid
+        assert not violations(rules, task, result.plan)
+        assert result.stats["guide_plans_taken"] == (1 if take else 0)
+        # taken: the horizons up to the plan's length are never encoded
+        assert (planner.session.encoding.horizon < result.stats["horizon"]) is take
+    taken, checked = results[True], results[False]
+    assert taken.stats["horizon"] == checked.stats["horizon"]
+    assert [a.name for a in taken.plan] == [a.name for a in checked.plan]
+    assert taken.stats["solver_calls"] == checked.stats["solver_calls"] - 1
+
+
+def test_take_refuses_a_plan_that_breaks_a_constraint_or_the_goal():
+    domain, problem, rules, task = _long(7, 3)
+    session = _session(task, rules)
+    grounded = [act.emitter.c for act in session.active.values()]
+    plan = GreedyGuide(task, grounded, session.helper.simplify).search(2000)
+    assert not session.take(plan[:-1])  # the goal is not reached
+    unguarded = GreedyGuide(task, []).search(2000)  # the plan without the corridor rule
+    assert violations(rules, task, [task.actions[a] for a in unguarded])
+    assert not session.take(unguarded)
+    assert session.plans_taken == 0
+    assert session.take(plan) and session.plan(len(plan)) == plan
 
 
 @pytest.mark.parametrize("solver", ["z3", "pysat"])
@@ -139,3 +175,23 @@ def test_phases_steer_the_model(solver, odd):
     s.set_phases([v if (v % 2 == 1) == odd else -v for v in range(1, 7)])
     assert s.solve([], None)
     assert s.true_among(range(1, 7)) == ({1, 3, 5} if odd else {2, 4, 6})
+
+
+def test_z3_parameters_are_set_and_a_wrong_one_fails_at_once():
+    """The SAT core's parameters (Z3Solver.PARAMS) reach the solver: with or without them
+    the same clauses give the same answers, and a misspelt name is an error at the first
+    call, not a silent default."""
+    import z3
+
+    from coast_z3.planners.sat.solvers import Z3Solver
+
+    clauses = [[1, 2], [-1, 2], [1, -2], [-1, -2, 3]]
+    for params in (None, {}):
+        s = Z3Solver(params=params)
+        s.add(clauses, 3)
+        assert s.solve([], None) is True and s.true_among([1, 2, 3]) == {1, 2, 3}
+        assert s.solve([-3], None) is False and s.failed_assumptions() == [-3]
+    wrong = Z3Solver(params={"sat.no_such_parameter": 1})
+    wrong.add(clauses, 3)
+    with pytest.raises(z3.Z3Exception):
+        wrong.solve([], None)

@@ -5,8 +5,9 @@ Why: on long sequential tasks (the corridor-constrained shelf, 16-32 steps) the 
 spend seconds at horizons near the optimum, and even a satisfiable horizon with slack takes
 CaDiCaL ~1 s (docs/benchmarks.md). A greedy best-first search with the FF heuristic finds a
 plan in a few hundred expansions when the heuristic sees the constraints, and CDCL whose
-phases follow a model finds that model without conflicts. The plan returned is still the
-solver's: the phases are hints, every clause (raw Z3 callbacks included) stays in force.
+phases follow a model finds that model without conflicts. A plan that keeps every
+declarative constraint is returned as it is (``SatSession.take``); with a raw Z3 callback,
+which only the solver can evaluate, the solver checks it with its actions assumed.
 
 The constraints are honoured in the search itself (a successor that breaks a forbid, an
 invariant or a count is not generated; ``before`` is history-dependent, so the search is not

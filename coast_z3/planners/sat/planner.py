@@ -125,6 +125,7 @@ class SatSession:
         self.activations = 0  # lazy constraints a plan broke, emitted then
         self._plans: dict[int, list[int]] = {}  # horizon -> plan of its last satisfiable call
         self.guide_expansions = 0
+        self.plans_taken = 0  # guide plans taken without a solver call (take)
         t0 = time.perf_counter()
         self._add(self.encoding.initial())
         self.encode_s += time.perf_counter() - t0
@@ -337,6 +338,30 @@ class SatSession:
         self.guide_expansions += guide.expansions
         return plan
 
+    def take(self, plan: list[int]) -> bool:
+        """Take a plan found outside the solver (the guide's) as the plan at its length, with
+        no solver call, when every active constraint can be evaluated on it (no raw Z3
+        callback) and it keeps them all; True when taken. Why: the check that the solver
+        would make, at that horizon with the plan's actions assumed, proves nothing more for
+        declarative constraints (the plan checker evaluates exactly what their clauses say on
+        a plan of one action a step), and it cost as much as the search before it: the
+        horizons up to the plan's length encoded, and on Z3 their clauses loaded and
+        internalised (~0.13 s of 0.5 s on shelf-long-8-4, docs/benchmarks.md session 10)."""
+        checker = self.checker()
+        if checker.opaque:
+            return False
+        task = self.task
+        states = [task.initial_state()]
+        for a in plan:
+            if not task.applicable(task.actions[a], states[-1]):
+                return False
+            states.append(task.apply(task.actions[a], states[-1]))
+        if not task.goal_reached(states[-1]) or not checker.ok(plan, states):
+            return False
+        self._plans[len(plan)] = list(plan)
+        self.plans_taken += 1
+        return True
+
     def set_phases(self, plan: list[int]) -> None:
         """The solver's phases at the steps of ``plan`` (a sequential plan, one action a
         step): its actions true, every other action false, the facts of its states."""
@@ -482,6 +507,10 @@ class SatPlanner:
         # blocksworld-16, where greedy search needs thousands, gives up after ~0.1 s
         self.guide_work = 250_000
         self.guide_seconds = 1.0
+        # a guide plan that keeps every declarative constraint is the plan (SatSession.take);
+        # False: the solver checks it at its horizon with its actions assumed (as with raw
+        # Z3 callbacks, which only the solver can evaluate)
+        self.take_guided = True
         self.round_budget = 4000  # interleaved: conflicts of the first open horizon a round
         self.session: SatSession | None = None
         self._context = None
@@ -539,6 +568,7 @@ class SatPlanner:
         stats["budget_spent"] = outcome is Outcome.BUDGET
         stats.update(variables=session.encoding.vars.count, solver_calls=calls,
                      symmetry=session.symmetry_on(), guide_expansions=session.guide_expansions,
+                     guide_plans_taken=session.plans_taken,
                      constraints_emitted=sum(a.emitted for a in session.active.values()),
                      lazy_activations=session.activations - activations_before)
         if outcome is Outcome.SAT:
@@ -655,9 +685,10 @@ class SatPlanner:
                     guided = True
                     left = (None if conflict_budget is None
                             else conflict_budget - (session.solver.conflicts() - start))
+                    taken = session.plans_taken
                     found = self._guided(session, deadline, left)
                     if found is not None:
-                        calls += 1
+                        calls += session.plans_taken == taken  # a solver call, not taken
                         if found[1]:
                             return Search(Outcome.SAT, found[0], calls,
                                           session.solver.conflicts() - start)
@@ -668,10 +699,12 @@ class SatPlanner:
 
     def _guided(self, session: SatSession, deadline: float | None,
                 conflicts: int | None = None) -> tuple[int, bool | None] | None:
-        """Solve at the length of a greedy plan with its actions assumed: the solver checks
-        it against every clause (raw Z3 callbacks too) by propagation. The (horizon,
-        answer), or None when the greedy search found no plan. When the check fails the
-        plan becomes the solver's phases and its horizon one of the schedule's.
+        """A greedy plan, taken as it is when it keeps every declarative constraint
+        (:meth:`SatSession.take`); with a raw Z3 callback active (or ``take_guided`` off),
+        a solve at its length with its actions assumed, where the solver checks it against
+        every clause by propagation. The (horizon, answer), or None when the greedy search
+        found no plan. When the check fails the plan becomes the solver's phases and its
+        horizon one of the schedule's.
         Why assumptions rather than phases alone: Z3's SAT core does not follow initial
         values closely (the long shelf tasks: 1,600-4,000 conflicts at the plan's horizon
         with phases, where CaDiCaL needed 8-300)."""
@@ -682,6 +715,8 @@ class SatPlanner:
                              limit if deadline is None else min(deadline, limit))
         if plan is None or len(plan) > self.max_horizon or session.known_unsat(len(plan)):
             return None
+        if self.take_guided and session.take(plan):
+            return len(plan), True
         fixed = session.plan_literals(plan, deadline)
         if fixed is None:
             return None

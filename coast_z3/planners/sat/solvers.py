@@ -58,14 +58,28 @@ class Z3Solver:
     name it."""
 
     name = "z3"
+    #: Parameters of Z3's SAT core set on every solver. At Z3's defaults every incremental
+    #: check of the interleaved schedule (budgets of 200-4,000 conflicts) ran a 100-conflict
+    #: "burst" and then simplified the whole clause database, so short calls paid a global
+    #: simplification each. ``sat.burst_search=0`` with ``sat.simplify.delay=4000`` (one
+    #: round's budget) keeps Z3's simplifications for long calls only: in one alternating
+    #: run over the planner table no z3 row was more than 8 % slower, the long shelf and
+    #: blocksworld-16/20 0.5-0.8x (docs/benchmarks.md, session 10). A 4,000-conflict burst
+    #: alone was faster still on blocksworld-20 (0.49x) but gripper-10 ∃-step 1.44x slower
+    #: (441 conflicts became 1,352); session 9's ``simplify.delay=1000`` (burst kept) made
+    #: blocksworld-16/20 1.3-2.3x slower.
+    PARAMS: dict[str, int | bool | str] = {"sat.burst_search": 0, "sat.simplify.delay": 4000}
 
-    def __init__(self, logic: str | None = "QF_FD", context=None) -> None:
+    def __init__(self, logic: str | None = "QF_FD", context=None,
+                 params: dict[str, int | bool | str] | None = None) -> None:
         import z3
 
         self._z3 = z3
         # a Z3 context costs ~7-13 ms to make: a planner passes one for all its solvers
         self.ctx = context if context is not None else z3.Context()
         self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
+        for key, value in (self.PARAMS if params is None else params).items():
+            self.solver.set(key, value)
         self.declared = 0
         self._model: Any = None  # a z3.ModelRef after a satisfiable solve
         self._core: list[int] = []
