@@ -5,7 +5,7 @@
 
 For each task of ``benchmarks/planners.py`` (the regular table and the long shelf tasks) and
 each SAT backend, the planner runs alternately with today's defaults ("new") and with the
-reference options ("old": Z3's SAT core at its own defaults, ``Z3Solver.PARAMS = {}``, and a
+reference options ("old": Z3's SAT core at its own defaults, ``z3_params={}``, and a
 greedy guide plan checked by the solver, ``take_guided = False``), best of ``--repeats``
 each. In one process, so that the ratio is not the noise between processes (±30 % here).
 Prints the table and the ratio new / old per row; rows are appended to ``--out`` as they
@@ -31,7 +31,6 @@ from coast_z3.domains import classical  # noqa: E402
 from coast_z3.jsonl import open_for_append, read_jsonl  # noqa: E402
 from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan  # noqa: E402
 from coast_z3.planners import create_planner  # noqa: E402
-from coast_z3.planners.sat.solvers import Z3Solver  # noqa: E402
 
 SAT_BACKENDS = ["z3-seq", "z3-exists", "pysat-seq", "pysat-exists"]
 
@@ -39,21 +38,18 @@ SAT_BACKENDS = ["z3-seq", "z3-exists", "pysat-seq", "pysat-exists"]
 def _run(spec: dict, backend: str, new: bool, limit: float) -> dict:
     name, args, kwargs = spec["gen"]
     planner_name, options = table.BACKENDS[backend]
-    saved = Z3Solver.PARAMS
-    Z3Solver.PARAMS = saved if new else {}
-    try:
-        start = time.perf_counter()
-        planner = create_planner(planner_name, **options)
-        planner.take_guided = new
-        domain = parse_domain(classical.domain_text(spec["domain"]))
-        problem = parse_problem(getattr(classical, name)(*args, **kwargs), domain)
-        rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
-                 if spec.get("corridor") else None)
-        task = ground(domain, problem)
-        result = planner.solve(task, rules, deadline=time.monotonic() + limit)
-        elapsed = time.perf_counter() - start
-    finally:
-        Z3Solver.PARAMS = saved
+    if planner_name == "z3" and not new:
+        options = {**options, "z3_params": {}}  # Z3's own defaults
+    start = time.perf_counter()
+    planner = create_planner(planner_name, **options)
+    planner.take_guided = new
+    domain = parse_domain(classical.domain_text(spec["domain"]))
+    problem = parse_problem(getattr(classical, name)(*args, **kwargs), domain)
+    rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+             if spec.get("corridor") else None)
+    task = ground(domain, problem)
+    result = planner.solve(task, rules, deadline=time.monotonic() + limit)
+    elapsed = time.perf_counter() - start
     valid = None
     if result.plan is not None:
         valid = validate_plan(domain, problem, result.plan).valid and not (

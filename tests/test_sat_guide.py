@@ -195,3 +195,19 @@ def test_z3_parameters_are_set_and_a_wrong_one_fails_at_once():
     wrong.add(clauses, 3)
     with pytest.raises(z3.Z3Exception):
         wrong.solve([], None)
+
+
+def test_a_z3_planner_passes_its_parameters_and_pysat_refuses_them():
+    from coast_z3.planners.base import PlannerError
+
+    domain = parse_domain(classical.domain_text("shelf"))
+    task = ground(domain, parse_problem(classical.shelf(4, seed=0), domain))
+    own = create_planner("z3", z3_params={})
+    assert own.solve(task).status is PlanStatus.SOLVED
+    with pytest.raises(PlannerError, match="unknown Z3 SAT parameter 'sat.no_such_one'"):
+        create_planner("z3", z3_params={"sat.no_such_one": 1})
+    with pytest.raises(PlannerError, match="takes int"):
+        create_planner("z3", z3_params={"sat.burst_search": True})
+    assert create_planner("z3", z3_params={"sat.restart": "luby", "elim_vars": False})
+    with pytest.raises(PlannerError, match="z3_params"):
+        create_planner("pysat", z3_params={})

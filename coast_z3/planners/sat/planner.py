@@ -36,7 +36,7 @@ from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding, EncodingTimeout
 from .guide import GreedyGuide
 from .postprocess import PlanChecker, eliminate_actions
-from .solvers import SOLVERS
+from .solvers import SOLVERS, check_z3_params
 
 
 class Outcome(enum.Enum):
@@ -100,15 +100,18 @@ class SatSession:
 
     def __init__(self, task: GroundTask, solver: str = "z3", encoding: str = "exists",
                  mutexes: bool = True, context=None, symmetry: bool = True,
-                 deadline: float | None = None) -> None:
+                 deadline: float | None = None,
+                 z3_params: dict[str, int | bool | str] | None = None) -> None:
         self.task = task
         t0 = time.perf_counter()
         self.groups = mutex_groups(task) if mutexes else ()
         self.invariant_time_s = time.perf_counter() - t0
         self.encoding = Encoding(task, encoding, self.groups, symmetry=symmetry,
                                  deadline=deadline)
-        self.solver = (SOLVERS[solver](context=context) if context is not None
-                       else SOLVERS[solver]())
+        if solver == "z3":
+            self.solver = SOLVERS[solver](context=context, params=z3_params)
+        else:
+            self.solver = SOLVERS[solver]()
         self.solver_name = solver
         self.helper = ConstraintClauses(self.encoding)
         self.active: dict[str, _Active] = {}
@@ -482,7 +485,8 @@ class SatPlanner:
 
     def __init__(self, solver: str = "z3", encoding: str = "exists", schedule: str = "interleaved",
                  max_horizon: int = 200, mutexes: bool = True, step: int = 5,
-                 symmetry: bool = True, guide: bool = True) -> None:
+                 symmetry: bool = True, guide: bool = True,
+                 z3_params: dict[str, int | bool | str] | None = None) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"unknown SAT solver {solver!r}; use one of {sorted(SOLVERS)}")
         if encoding not in ("seq", "exists"):
@@ -491,6 +495,12 @@ class SatPlanner:
             raise ValueError("max_horizon must be >= 0")
         if step < 1:
             raise ValueError("step must be >= 1")
+        if z3_params is not None and solver != "z3":
+            raise ValueError(f"z3_params are for the z3 backend, not {solver}")
+        if z3_params:
+            check_z3_params(z3_params)
+        # Z3's SAT-core parameters for this planner's solvers; None: Z3Solver.PARAMS
+        self.z3_params = z3_params
         self.step = step
         self.name = solver
         self.solver_name = solver
@@ -530,7 +540,7 @@ class SatPlanner:
         self.session = None  # a session cut short by the deadline is not kept
         self.session = SatSession(task, self.solver_name, self.encoding, self.use_mutexes,
                                   context=self._context, symmetry=self.symmetry,
-                                  deadline=deadline)
+                                  deadline=deadline, z3_params=self.z3_params)
         return self.session, False
 
     def solve(self, task: GroundTask, constraints: ConstraintSet | None = None, *,
@@ -728,8 +738,10 @@ class SatPlanner:
 
 def z3_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,
                mutexes: bool = True, step: int = 5, symmetry: bool = True,
-               guide: bool = True) -> SatPlanner:
-    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step, symmetry, guide)
+               guide: bool = True,
+               z3_params: dict[str, int | bool | str] | None = None) -> SatPlanner:
+    return SatPlanner("z3", encoding, schedule, max_horizon, mutexes, step, symmetry, guide,
+                      z3_params=z3_params)
 
 
 def pysat_planner(encoding: str = "exists", schedule: str = "interleaved", max_horizon: int = 200,

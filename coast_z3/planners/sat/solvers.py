@@ -188,6 +188,28 @@ class Z3Solver:
         return 0
 
 
+def check_z3_params(params: dict[str, int | bool | str]) -> None:
+    """Raise ValueError naming the first parameter Z3's SAT solver does not have, or one
+    whose value has the wrong type. Why here: Z3 itself checks them only at the solver's
+    first call, with a message listing all 150 of its parameters."""
+    import z3
+
+    descrs = z3.SolverFor("QF_FD", ctx=z3.Context()).param_descrs()
+    known = {descrs.get_name(i) for i in range(descrs.size())}
+    kinds = {z3.Z3_PK_UINT: (int,), z3.Z3_PK_BOOL: (bool,), z3.Z3_PK_DOUBLE: (int, float),
+             z3.Z3_PK_SYMBOL: (str,), z3.Z3_PK_STRING: (str,)}
+    for key, value in params.items():
+        name = key[4:] if key.startswith("sat.") else key
+        if name not in known:
+            raise ValueError(f"unknown Z3 SAT parameter {key!r} "
+                             "(z3.SolverFor('QF_FD').help() lists them)")
+        wanted = kinds.get(descrs.get_kind(name), ())
+        if wanted and (not isinstance(value, wanted)
+                       or (isinstance(value, bool) and bool not in wanted)):
+            raise ValueError(f"Z3 parameter {key!r} takes "
+                             f"{' or '.join(w.__name__ for w in wanted)}, got {value!r}")
+
+
 class PySatSolver:
     """CaDiCaL 1.9.5 (or another PySAT solver) with assumptions and a deadline.
 
