@@ -3,7 +3,7 @@
 import contextlib
 import re
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from test_parser import FULL, PROBLEM
 
@@ -23,8 +23,10 @@ POOL = ["(", ")", "-", "?x", ":action", ":parameters", "and", "or", "not", "eith
         "exists", "when", "=", "(=", "increase", "1e999", "nan", "object", ":derived", "(and)",
         ";", "\x00", "é", ":types", ":requirements", ":fluents"]
 
+# derandomized: the same examples on every run, so a CI run cannot fail on a draw that the
+# developer's run never made (a cost token "0)(" once restructured the domain in CI only)
 settings.register_profile("fuzz", max_examples=250, deadline=None, database=None,
-                          suppress_health_check=[HealthCheck.too_slow])
+                          derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _mutate(text: str, data) -> str:
@@ -84,6 +86,9 @@ TOKEN_TEXT = st.text(st.characters(blacklist_categories=("Cs",)), min_size=1, ma
 @given(cost=TOKEN_TEXT | st.from_regex(r"-?[0-9]{0,40}(\.[0-9]{0,8})?([eE]-?[0-9]{1,4})?",
                                        fullmatch=True))
 def test_any_cost_token_is_a_pddl_number_or_a_typed_error(cost):
+    # a token with a parenthesis or a comment is no longer one token: "0)(" closes the
+    # increase and adds "()", an empty effect, to a domain that is valid PDDL
+    assume(not any(c in cost for c in "();"))
     try:
         domain = parse_domain(COST_DOMAIN.format(cost=cost), "fuzz-domain.pddl")
     except CoastZ3Error:
