@@ -5,8 +5,9 @@
 
 For each task of ``benchmarks/planners.py`` (the regular table and the long shelf tasks) and
 each SAT backend, the planner runs alternately with today's defaults ("new") and with the
-reference options ("old": Z3's SAT core at its own defaults, ``z3_params={}``, and a
-greedy guide plan checked by the solver, ``take_guided = False``), best of ``--repeats``
+reference options ("old": Z3's SAT core at its own defaults, ``z3_params={}``, a greedy
+guide plan checked by the solver, ``take_guided = False``, and solver calls below the
+relaxed goal layer, ``use_lower_bound = False``: session 9's planner), best of ``--repeats``
 each. In one process, so that the ratio is not the noise between processes (±30 % here).
 Prints the table and the ratio new / old per row; rows are appended to ``--out`` as they
 finish and a rerun resumes. A row whose old or new run reaches ``--limit`` is reported as a
@@ -42,7 +43,7 @@ def _run(spec: dict, backend: str, new: bool, limit: float) -> dict:
         options = {**options, "z3_params": {}}  # Z3's own defaults
     start = time.perf_counter()
     planner = create_planner(planner_name, **options)
-    planner.take_guided = new
+    planner.take_guided = planner.use_lower_bound = new
     domain = parse_domain(classical.domain_text(spec["domain"]))
     problem = parse_problem(getattr(classical, name)(*args, **kwargs), domain)
     rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)

@@ -32,6 +32,7 @@ from ...errors import PlannerError
 from ...pddl.invariants import mutex_groups
 from ...pddl.task import GroundTask
 from ..base import PlanResult, PlanStatus
+from .bounds import goal_layer
 from .constraint_clauses import ConstraintClauses, ConstraintEmitter, describe
 from .encoding import Encoding, EncodingTimeout
 from .guide import GreedyGuide
@@ -125,6 +126,8 @@ class SatSession:
         self.source: str | None = None
         self._grounder: ConstraintGrounder | None = None
         self.solved = False  # any solve yet: constraints known before the first are lazy
+        self._bound: int | None = None
+        self._bound_known = False
         self.activations = 0  # lazy constraints a plan broke, emitted then
         self._plans: dict[int, list[int]] = {}  # horizon -> plan of its last satisfiable call
         self.guide_expansions = 0
@@ -132,6 +135,14 @@ class SatSession:
         t0 = time.perf_counter()
         self._add(self.encoding.initial())
         self.encode_s += time.perf_counter() - t0
+
+    @property
+    def lower_bound(self) -> int | None:
+        """No plan is shorter than this (the goal's layer in the delete relaxation, see
+        :mod:`.bounds`); None when the relaxation never reaches the goal."""
+        if not self._bound_known:  # lazily: a 10k-action task pays it only when solved
+            self._bound, self._bound_known = goal_layer(self.task), True
+        return self._bound
 
     @property
     def unreachable(self) -> bool:
@@ -521,6 +532,8 @@ class SatPlanner:
         # False: the solver checks it at its horizon with its actions assumed (as with raw
         # Z3 callbacks, which only the solver can evaluate)
         self.take_guided = True
+        # no solver call below the goal's layer in the delete relaxation (.bounds)
+        self.use_lower_bound = True
         self.round_budget = 4000  # interleaved: conflicts of the first open horizon a round
         self.session: SatSession | None = None
         self._context = None
@@ -579,6 +592,7 @@ class SatPlanner:
         stats.update(variables=session.encoding.vars.count, solver_calls=calls,
                      symmetry=session.symmetry_on(), guide_expansions=session.guide_expansions,
                      guide_plans_taken=session.plans_taken,
+                     lower_bound=session.lower_bound,
                      constraints_emitted=sum(a.emitted for a in session.active.values()),
                      lazy_activations=session.activations - activations_before)
         if outcome is Outcome.SAT:
@@ -627,9 +641,10 @@ class SatPlanner:
         calls = 0
         horizon = 0
         start = session.solver.conflicts()
+        low = (session.lower_bound or 0) if self.use_lower_bound else 0
         for horizon in horizons(self.schedule, self.max_horizon):
-            if session.known_unsat(horizon):
-                continue
+            if horizon < low or session.known_unsat(horizon):
+                continue  # below the relaxed goal layer: no plan that short
             spent = session.solver.conflicts() - start
             if deadline is not None and time.monotonic() > deadline:
                 return Search(Outcome.TIMEOUT, horizon, calls, spent)
@@ -661,6 +676,10 @@ class SatPlanner:
         if candidates[-1] != self.max_horizon:
             candidates.append(self.max_horizon)
         pending = [h for h in candidates if not session.known_unsat(h)]
+        # below the relaxed goal layer (.bounds) a horizon closes without a solver call; it
+        # keeps its rank in the first round, so the others' budgets stay as they were (the
+        # horizons dropped from the window instead: blocksworld-16/20 1.06-1.26x slower)
+        low = (session.lower_bound or 0) if self.use_lower_bound else 0
         # the guide only where steps hold one action anyway: elsewhere (gripper, logistics
         # with ∃-step) its sequential plan needs a horizon 3x the parallel one (gripper-20:
         # 77 steps at horizon 77, against 61 at horizon 25 without it)
@@ -670,6 +689,9 @@ class SatPlanner:
         start = session.solver.conflicts()
         while pending:
             for rank, horizon in enumerate(list(pending[:window])):
+                if horizon < low:
+                    pending.remove(horizon)
+                    continue
                 spent = session.solver.conflicts() - start
                 if deadline is not None and time.monotonic() > deadline:
                     return Search(Outcome.TIMEOUT, horizon, calls, spent)
