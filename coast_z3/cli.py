@@ -365,6 +365,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
                            "--constraints (use viz-coast or incremental)")
     if args.coast_encoding is not None and "coast_encoding" not in spec.accepts:
         raise CoastZ3Error(f"--coast-encoding is for the coast methods, not {args.method}")
+    if args.shared_outputs is not None and "shared_outputs" not in spec.accepts:
+        raise CoastZ3Error(f"--[no-]shared-outputs is for the methods of the incremental and "
+                           f"viz-coast loops, not {args.method}")
     if getattr(args, "provider", None) and spec.vlm is VLMUse.NONE:
         raise CoastZ3Error(f"--provider is for the VLM methods (viz-coast, no-feedback, "
                            f"vlm-only), not {args.method}")
@@ -397,7 +400,8 @@ def _solve(args: argparse.Namespace, spec, bundled, index: int, source: str) -> 
                          max_time=args.time_limit or DEFAULT_MAX_TIME_S,
                          feedback_size=(DEFAULT_FEEDBACK_SIZE if args.feedback_size is None
                                         else args.feedback_size),
-                         coast_encoding=args.coast_encoding, vlm=session,
+                         coast_encoding=args.coast_encoding,
+                         shared_outputs=args.shared_outputs, vlm=session,
                          built=problem)
     try:
         solution = spec.run(request)
@@ -423,7 +427,8 @@ def _solve(args: argparse.Namespace, spec, bundled, index: int, source: str) -> 
              "domain": args.domain, "problem": index, "constraints_source": source,
              # all task planning, as bench measures it (coast_z3/bench/rows.py)
              "task_planning_time_s": measured(s, args.method)["task_planning_time_s"]}
-    for key in ("revisions", "relaxations", "repairs", "vlm", "coast_encoding"):
+    for key in ("revisions", "relaxations", "repairs", "vlm", "coast_encoding",
+                "shared_outputs"):
         if key in s:
             stats[key] = s[key]
     # every phase's time (coast_z3.refine.phases): they sum to total_time_s
@@ -594,6 +599,10 @@ def bench_config(args: argparse.Namespace):
         raise CoastZ3Error("--max-failures is at least 1")
     if args.feedback_size is not None and args.feedback_size < 1:
         raise CoastZ3Error("--feedback-size is at least 1")
+    if args.shared_outputs is not None and not any(
+            "shared_outputs" in get_method(name).accepts for name in methods):
+        raise CoastZ3Error("--[no-]shared-outputs is for the methods of the incremental and "
+                           f"viz-coast loops; none of {', '.join(methods)} is one")
     vlm = None
     if args.provider:
         vlm = VLMOptions(args.provider, model=args.model, base_url=args.base_url,
@@ -607,7 +616,7 @@ def bench_config(args: argparse.Namespace):
                        feedback_size=args.feedback_size,
                        time_limit=args.time_limit or 600.0, max_failures=args.max_failures,
                        vlm=vlm, plugins=tuple(args.plugin), retry_errors=args.retry_errors,
-                       execute=args.execute,
+                       execute=args.execute, shared_outputs=args.shared_outputs,
                        preset=args.preset)
 
 
@@ -846,6 +855,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="COAST's blocks: its timestep objects (the default of coast+fd and "
                         "coast+z3), our prefix flags, or flags counting only the steps that "
                         "can touch the failure (the default of coast)")
+    p.add_argument("--shared-outputs", action=argparse.BooleanOptionalAction, default=None,
+                   help="incremental, viz-coast, no-feedback: PDDLStream's shared optimistic "
+                        "outputs (one object per stream until a plan uses it) or one per "
+                        "stream instance (--no-shared-outputs); default: solve's")
     p.add_argument("--execute", action="store_true",
                    help="replay the plan's trajectories with physics (simulated domains); "
                         "stats.execution says whether it did what it planned")
@@ -905,6 +918,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--execute", action="store_true",
                    help="replay every solved plan with physics (simulated domains); the row's "
                         "execution says whether it did what it planned")
+    p.add_argument("--shared-outputs", action=argparse.BooleanOptionalAction, default=None,
+                   help="incremental, viz-coast, no-feedback: PDDLStream's shared optimistic "
+                        "outputs (one object per stream until a plan uses it) or one per "
+                        "stream instance (--no-shared-outputs); default: solve's; other "
+                        "methods ignore it")
     g = p.add_argument_group("VLM")
     g.add_argument("--provider", default=None,
                    help="anthropic, openai (any OpenAI-compatible server), scripted, replay")

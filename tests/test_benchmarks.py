@@ -87,22 +87,24 @@ def test_shelf_benchmark_table_ratio_and_resume(tmp_path):
     assert bench._load(out) == [rows[0]]
 
 
-def test_shared_outputs_benchmark_runs_both_ways_and_resumes(tmp_path, monkeypatch, capsys):
+def test_shared_outputs_benchmark_runs_both_ways_executes_and_resumes(tmp_path, monkeypatch,
+                                                                      capsys):
     bench = _module("shared_outputs")
-    assert bench._indices("0-2,5") == [0, 1, 2, 5]
-    out = tmp_path / "rows.jsonl"
-    monkeypatch.setattr("sys.argv", ["shared_outputs.py", "--domains", "packing",
-                                     "--indices", "0", "--max-time", "60", "--out", str(out)])
+    out = tmp_path / "runs"
+    argv = ["shared_outputs.py", "--out", str(out), "--domains", "packing", "--methods",
+            "viz-coast", "--problems", "0", "--time-limit", "60"]
+    monkeypatch.setattr("sys.argv", argv)
     assert bench.main() == 0
-    rows = read_jsonl(out)
-    assert [(r["index"], r["shared"], r["solved"]) for r in rows] == [(0, False, True),
-                                                                     (0, True, True)]
-    assert rows[1]["optimistic_results"] < rows[0]["optimistic_results"]
-    assert "| packing | 1/1 |" in capsys.readouterr().out
-    with open(out, "a") as f:
-        f.write('{"domain": "pack')  # cut by an interruption
+    own, shared = (read_jsonl(out / mode / "results.jsonl") for mode in ("own", "shared"))
+    assert [(r["problem"], r["shared_outputs"], r["success"]) for r in own + shared] == [
+        (0, False, True), (0, True, True)]
+    assert all(r["execution"]["ok"] for r in own + shared)  # replayed in PyBullet
+    assert "| viz-coast | packing | 1/1 | 1/1 | 0 |" in capsys.readouterr().out
     assert bench.main() == 0  # resumes: nothing left to run
-    assert len(read_jsonl(out)) == 2
+    assert len(read_jsonl(out / "shared" / "results.jsonl")) == 1
+    monkeypatch.setattr("sys.argv", [*argv, "--table-only"])
+    assert bench.main() == 0
+    assert "| viz-coast | packing | 1/1 | 1/1 |" in capsys.readouterr().out
 
 
 def test_pddlstream_examples_benchmark_needs_a_built_checkout(tmp_path, monkeypatch, capsys):

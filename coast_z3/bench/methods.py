@@ -106,6 +106,9 @@ class RunRequest:
     feedback_size: int = DEFAULT_FEEDBACK_SIZE
     #: None: the method's own (coast: relevant; coast+fd, coast+z3: COAST's timesteps)
     coast_encoding: str | None = None
+    #: PDDLStream's shared optimistic outputs in the incremental and viz-coast loops
+    #: (``solve(shared_outputs=)``); None: solve's default
+    shared_outputs: bool | None = None
     vlm: VLMSession | None = None
     #: the problem, when the caller built it already (a Shelf problem is a PyBullet world)
     built: PDDLProblem | None = field(default=None, compare=False)
@@ -129,7 +132,8 @@ class MethodSpec:
     planner: str | None = None
     #: carries its constraints (and conversation) from problem to problem of a domain
     carries: bool = False
-    #: the method-specific options of :class:`RunRequest` it reads (``coast_encoding``)
+    #: the method-specific options of :class:`RunRequest` it reads (``coast_encoding``,
+    #: ``shared_outputs``)
     accepts: frozenset[str] = frozenset()
 
     @property
@@ -146,12 +150,15 @@ def _refine(method: str) -> Runner:
     def run(request: RunRequest) -> Solution:
         from ..refine.solve import solve
 
+        options: dict[str, Any] = {}
+        if request.shared_outputs is not None and method in _LOOP_METHODS:
+            options["shared_outputs"] = request.shared_outputs
         return solve(request.problem(), method=method, planner=request.planner,
                      constraints=request.constraints, max_time=request.max_time,
                      max_refinement_failures=request.max_failures, seed=request.seed,
                      feedback_size=request.feedback_size,
                      coast_encoding=request.coast_encoding if method.startswith("coast")
-                     else None)
+                     else None, **options)
 
     return run
 
@@ -181,26 +188,32 @@ def _vlm(method: str) -> Runner:
                               max_time=request.max_time, max_failures=request.max_failures,
                               feedback_size=request.feedback_size, reasoner=reasoner,
                               transcript=session.transcript_path if reasoner is None
-                              else None)
+                              else None, shared_outputs=request.shared_outputs)
 
     return run
 
 
 _COAST_OPTIONS = frozenset({"coast_encoding"})
+#: the methods of solve that run MethodLoop, where shared optimistic outputs apply
+_LOOP_METHODS = ("incremental", "viz-coast")
+_LOOP_OPTIONS = frozenset({"shared_outputs"})
 _BUILTINS = (
     MethodSpec("viz-coast", "VLM-written constraints before search, feedback from planning "
                "(with a provider; else from a constraints file, temporary blocks only)",
-               _vlm("viz-coast"), VLMUse.OPTIONAL, takes_constraints=True, carries=True),
+               _vlm("viz-coast"), VLMUse.OPTIONAL, takes_constraints=True, carries=True,
+               accepts=_LOOP_OPTIONS),
     MethodSpec("coast+fd", "the paper's COAST+FD baseline: COAST with Fast Downward",
                _refine("coast+fd"), planner="fd", accepts=_COAST_OPTIONS),
     MethodSpec("coast+z3", "the paper's COAST+Z3 baseline: COAST with the Z3 planner",
                _refine("coast+z3"), planner="z3", accepts=_COAST_OPTIONS),
     MethodSpec("incremental", "one state-action block per refinement failure, growing "
-               "horizon (IDTMP)", _refine("incremental"), takes_constraints=True),
+               "horizon (IDTMP)", _refine("incremental"), takes_constraints=True,
+               accepts=_LOOP_OPTIONS),
     MethodSpec("vlm-only", "the VLM writes the task plan itself; streams ground it",
                _vlm("vlm-only"), VLMUse.REQUIRED),
     MethodSpec("no-feedback", "viz-coast, but every failure starts a fresh VLM conversation",
-               _vlm("no-feedback"), VLMUse.REQUIRED, takes_constraints=True, carries=True),
+               _vlm("no-feedback"), VLMUse.REQUIRED, takes_constraints=True, carries=True,
+               accepts=_LOOP_OPTIONS),
     MethodSpec("coast", "COAST: prefix blocks as PDDL rewrites, adaptive sampling, a queue of "
                "constraint sets (with --planner; blocks that ignore steps that cannot touch "
                "the failure)", _refine("coast"), accepts=_COAST_OPTIONS),

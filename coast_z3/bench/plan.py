@@ -78,6 +78,8 @@ class BenchConfig:
     retry_errors: bool = False
     #: replay every solved plan with physics (simulated domains): the row's ``execution``
     execute: bool = False
+    #: shared optimistic outputs for the methods that accept them (None: solve's default)
+    shared_outputs: bool | None = None
     #: the robustness preset's shape: each seed is a trial over ``problems`` in order
     preset: str | None = None
 
@@ -109,6 +111,8 @@ class WorkUnit:
     carried_text: str | None = None
     #: replay each solved plan with physics and record ``execution`` in its row
     execute: bool = False
+    #: ``RunRequest.shared_outputs`` (None for a method that does not accept it)
+    shared_outputs: bool | None = None
 
     def keys(self) -> list[tuple[Any, ...]]:
         return [(self.label, self.domain, p.index, self.seed, self.model)
@@ -212,7 +216,9 @@ def plan_units(config: BenchConfig, done: Iterable[tuple[Any, ...]] = (),
                             config.planner, config.time_limit, config.max_failures, feedback,
                             unit_model, config.vlm if uses_vlm else None, text, config.plugins,
                             str(Path(config.out).resolve() / "vlm") if uses_vlm else None,
-                            execute=config.execute)
+                            execute=config.execute,
+                            shared_outputs=config.shared_outputs
+                            if "shared_outputs" in spec.accepts else None)
             for seed in config.seeds:
                 todo = tuple(p for p in problems
                              if (label, domain_name, p.index, seed, unit_model) not in done)

@@ -69,7 +69,8 @@ def run_unit(unit: WorkUnit, emit: Emit,
                                      constraints=None if path is None else str(path),
                                      seed=unit.seed, max_time=unit.time_limit,
                                      max_failures=unit.max_failures,
-                                     feedback_size=unit.feedback_size, vlm=session)
+                                     feedback_size=unit.feedback_size,
+                                     shared_outputs=unit.shared_outputs, vlm=session)
                 if started is not None:
                     started(problem)
                 emit(_run_problem(unit, spec, request, problem, text, session, folder))
@@ -133,7 +134,7 @@ def _run_problem(unit: WorkUnit, spec: Any, request: RunRequest, problem: Proble
         found = _VERSION.search(text)
         row["constraint_version"] = int(found.group(1)) if found else None
     for key in ("revisions", "relaxations", "repairs", "constraints_learned",
-                "coast_encoding"):
+                "coast_encoding", "shared_outputs"):
         if key in stats:
             row[key] = stats[key]
     if unit.execute and solved and request.domain.execute is not None:

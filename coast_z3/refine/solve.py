@@ -203,6 +203,7 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     else:
         chosen = (VizCoastMethod(feedback_size, revise, feedback) if method == "viz-coast"
                   else IncrementalMethod())
+        stats["shared_outputs"] = shared_outputs  # a row says which way it planned
         given = pddlstream_kwargs.get("search_sample_ratio")
         if given is not None:
             stats["ignored_options"] = [o for o in stats["ignored_options"]

@@ -120,9 +120,11 @@ def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider |
                    max_failures: int = DEFAULT_MAX_FAILURES,
                    transcript: str | os.PathLike | None = None,
                    reasoner: VisualReasoner | None = None,
-                   limits: ReasonerLimits | None = None) -> Solution:
+                   limits: ReasonerLimits | None = None,
+                   shared_outputs: bool | None = None) -> Solution:
     """The problem ``example`` with a VLM method; ``stats['prompting_time_s']`` is the time
-    spent waiting for the model, kept apart from planning time."""
+    spent waiting for the model, kept apart from planning time. ``shared_outputs`` goes to
+    :func:`~coast_z3.refine.solve.solve` (None: its default)."""
     if method not in VLM_METHODS:
         raise CoastZ3Error(f"unknown VLM method {method!r}; available: {', '.join(VLM_METHODS)}")
     problem, index = example.problem, example.name
@@ -167,9 +169,10 @@ def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider |
         if reasoner is not None:
             reasoner.problem = index
         before = reasoner.talk.prompting_time_s if reasoner is not None else 0.0
+        options = {} if shared_outputs is None else {"shared_outputs": shared_outputs}
         solution = solve(problem, method="viz-coast", planner=planner, constraints=constraints,
                          max_time=max_time, seed=seed, feedback_size=feedback_size,
-                         feedback=reasoner, max_refinement_failures=max_failures)
+                         feedback=reasoner, max_refinement_failures=max_failures, **options)
         solution.stats["method"] = method
         if reasoner is not None:
             solution.stats["prompting_time_s"] = reasoner.talk.prompting_time_s
