@@ -169,7 +169,8 @@ def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider |
         if reasoner is not None:
             reasoner.problem = index
         before = reasoner.talk.prompting_time_s if reasoner is not None else 0.0
-        options = {} if shared_outputs is None else {"shared_outputs": shared_outputs}
+        options: dict[str, Any] = ({} if shared_outputs is None
+                                   else {"shared_outputs": shared_outputs})
         solution = solve(problem, method="viz-coast", planner=planner, constraints=constraints,
                          max_time=max_time, seed=seed, feedback_size=feedback_size,
                          feedback=reasoner, max_refinement_failures=max_failures, **options)
