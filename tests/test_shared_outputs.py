@@ -196,3 +196,39 @@ def test_no_plan_over_shared_objects_gives_every_instance_its_own(tmp_path):
                      seed=0, max_time=60, shared_outputs=True)
     assert solution.plan is not None, solution.stats["reason"]
     assert solution.stats["unshared_after_no_plan"] is True
+
+
+def test_no_plan_over_shared_objects_unshares_before_the_constraint_writer_relaxes(tmp_path):
+    """Same toy problem and rule, with a constraint writer (a VLM's place) that records
+    what it is asked: the rule is right, so the loop must first give every instance its own
+    objects, and only then (if still no plan) ask to relax. It used to ask first, so a VLM
+    was told to weaken a correct constraints file."""
+    from coast_z3 import solve
+    from coast_z3.domains import toy
+
+    reference = tmp_path / "toy_reference.py"
+    reference.write_text(toy.REFERENCE_CONSTRAINTS)
+    problem = toy.problem(5, 0)
+
+    class Writer:
+        def __init__(self):
+            self.asked = []
+
+        def revise(self, failures, constraints):
+            self.asked.append("revise")
+            return None
+
+        def relax(self, reason, conflicting, constraints):
+            self.asked.append("relax")
+            return None
+
+        def repair(self, error, constraints):
+            self.asked.append("repair")
+            return None
+
+    writer = Writer()
+    solution = solve(problem, method="viz-coast", constraints=str(reference), seed=0,
+                     max_time=60, shared_outputs=True, feedback=writer)
+    assert solution.plan is not None, solution.stats["reason"]
+    assert solution.stats["unshared_after_no_plan"] is True
+    assert "relax" not in writer.asked

@@ -230,6 +230,18 @@ class MethodLoop:
             run.planner_calls += 1
             if not planned.status.solved:
                 unsolvable = no_plan_left(planned.status)
+                if unsolvable and self.refined is not None:
+                    # shared objects stand for many: a constraint or a negative precondition
+                    # over one (two blocks never at one pose) can rule out every plan the
+                    # instances' own objects allow; from now on every instance has its own.
+                    # Before the constraint writer is asked to relax: the constraints may
+                    # be right, and a VLM would be told to weaken them (session 10)
+                    self.refined = None
+                    self.unshared_after_no_plan = True
+                    LOG.info("no plan over shared optimistic outputs: every instance gets "
+                             "outputs of its own")
+                    self._instantiate(run)
+                    continue
                 if unsolvable:
                     with clock.phase("feedback"):
                         relaxed = method.relax(planned.reason, list(planned.diagnostics.get(
@@ -237,16 +249,6 @@ class MethodLoop:
                     if relaxed is not None:
                         self.constraints = relaxed
                         continue
-                if unsolvable and self.refined is not None:
-                    # shared objects stand for many: a constraint or a negative precondition
-                    # over one (two blocks never at one pose) can rule out every plan the
-                    # instances' own objects allow; from now on every instance has its own
-                    self.refined = None
-                    self.unshared_after_no_plan = True
-                    LOG.info("no plan over shared optimistic outputs: every instance gets "
-                             "outputs of its own")
-                    self._instantiate(run)
-                    continue
                 if unsolvable and retryable and self.constraints is not self.base:
                     # the learned blocks leave no plan: one of them may come from unlucky
                     # samples, so go back to the constraints we started with, as COAST goes
