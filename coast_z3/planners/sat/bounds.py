@@ -13,6 +13,7 @@ call has a fixed cost of about a millisecond (docs/benchmarks.md, session 10).
 from __future__ import annotations
 
 from ...pddl.task import GroundTask
+from .guide import Relaxation
 
 
 def goal_layer(task: GroundTask) -> int | None:
@@ -21,66 +22,48 @@ def goal_layer(task: GroundTask) -> int | None:
 
     Layer 0 is the initial state closed under the axioms; layer k + 1 adds the effects of
     every action (and every conditional effect) whose positive conditions hold in layer k,
-    closed again under the axioms' positive bodies."""
-    reached: set[int] = set(task.initial_state())
-    goal = task.goal_pos
-    pending_goal = [g for g in goal if g not in reached]
+    closed again under the axioms' positive bodies (in the layer that enabled them, where
+    FF's exploration, :meth:`Relaxation.ff`, spends a layer on each)."""
+    init = task.initial_state()
+    pending_goal = [g for g in task.goal_pos if g not in init]
     if not pending_goal:
         return 0
-    # counters of unmet positive conditions, per relaxed operator (an action, or one of
-    # its conditional effects with the action's precondition) and per axiom
-    pre: list[tuple[int, ...]] = []
-    add: list[tuple[int, ...]] = []
-    for action in task.actions:
-        pre.append(action.pre_pos)
-        add.append(action.add)
-        for effect in action.conditional:
-            pre.append(tuple(set(action.pre_pos) | set(effect.cond_pos)))
-            add.append(effect.add)
-    ops = len(pre)
-    for axiom in task.axioms:
-        pre.append(axiom.body_pos)
-        add.append((axiom.head,))
-    waiting: dict[int, list[int]] = {}
-    unmet = [0] * len(pre)
-    for op, conditions in enumerate(pre):
-        missing = [f for f in set(conditions) if f not in reached]
-        unmet[op] = len(missing)
-        for f in missing:
-            waiting.setdefault(f, []).append(op)
-    ready_actions = [op for op in range(ops) if not unmet[op]]
-    ready_axioms = [op for op in range(ops, len(pre)) if not unmet[op]]
-    fired = [False] * len(pre)
+    relaxed = Relaxation(task)
+    add, pre_of, first_axiom = relaxed.add, relaxed.pre_of, relaxed.first_axiom
+    unmet = [len(p) for p in relaxed.pre]  # unmet positive conditions, per operator
+    fired = [False] * len(unmet)
+    reached: set[int] = set()
 
-    def reach(facts, frontier_actions: list[int], frontier_axioms: list[int]) -> None:
+    def reach(facts, actions: list[int], axioms: list[int]) -> None:
         for f in facts:
             if f in reached:
                 continue
             reached.add(f)
-            for op in waiting.pop(f, ()):
+            for op in pre_of[f]:
                 unmet[op] -= 1
                 if not unmet[op]:
-                    (frontier_axioms if op >= ops else frontier_actions).append(op)
+                    (axioms if op >= first_axiom else actions).append(op)
 
-    def close(axioms: list[int], frontier_actions: list[int]) -> None:
-        # the axioms' consequences belong to the layer that enabled them
+    def close(axioms: list[int], actions: list[int]) -> None:
         while axioms:
             op = axioms.pop()
             if not fired[op]:
                 fired[op] = True
-                reach(add[op], frontier_actions, axioms)
+                reach(add[op], actions, axioms)
 
-    close(ready_axioms, ready_actions)
+    ready = [op for op in relaxed.free if op < first_axiom]
+    axioms = [op for op in relaxed.free if op >= first_axiom]
+    reach(init, ready, axioms)
+    close(axioms, ready)
     layer = 0
-    while ready_actions:
+    while ready:
         layer += 1
-        current, ready_actions = ready_actions, []
-        axioms: list[int] = []
+        current, ready = ready, []
         for op in current:
             if not fired[op]:
                 fired[op] = True
-                reach(add[op], ready_actions, axioms)
-        close(axioms, ready_actions)
+                reach(add[op], ready, axioms)
+        close(axioms, ready)
         if all(g in reached for g in pending_goal):
             return layer
     return None

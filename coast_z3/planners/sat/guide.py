@@ -44,10 +44,14 @@ def extra_preconditions(when: Formula) -> tuple[int, ...] | None:
     return tuple(out)
 
 
-class _Relaxed:
-    """The delete relaxation of the task with the forbid preconditions; FF's heuristic."""
+class Relaxation:
+    """The delete relaxation of the task with the forbid preconditions; FF's heuristic.
+    Its operators: one per action, one per conditional effect (with its action's
+    precondition), then one per axiom, from index :attr:`first_axiom` on (the horizon's
+    lower bound, :mod:`.bounds`, reads them too)."""
 
-    def __init__(self, task: GroundTask, extra: dict[int, set[int]]) -> None:
+    def __init__(self, task: GroundTask, extra: dict[int, set[int]] | None = None) -> None:
+        extra = extra or {}
         pre: list[tuple[int, ...]] = []
         add: list[tuple[int, ...]] = []
         cost: list[int] = []
@@ -60,6 +64,7 @@ class _Relaxed:
                 pre.append(tuple(sorted(base | set(c.cond_pos))))
                 add.append(tuple(c.add))
                 cost.append(0)  # counted with its action's unconditional operator
+        self.first_axiom = len(pre)
         for ax in task.axioms:
             pre.append(tuple(ax.body_pos))
             add.append((ax.head,))
@@ -128,7 +133,7 @@ class GreedyGuide:
                 facts = extra_preconditions(simplify(when) if simplify else when)
                 if facts is not None:
                     extra.setdefault(a, set()).update(facts)
-        self.relaxed = _Relaxed(task, extra)
+        self.relaxed = Relaxation(task, extra)
         self.expansions = 0
         self.evaluations = 0
 
