@@ -103,10 +103,25 @@ def _tasks(quick: bool) -> list[dict]:
 # ------------------------------------------------------------------ one measurement (child)
 
 
-def measure(spec: dict, backend: str, limit: float) -> dict:
-    from coast_z3.constraints import ConstraintBuilder, constraints_from_source, violations
+def build(domain_text: str, problem_text: str, corridor: bool):
+    """Parse, the corridor rule when asked, ground: what every measurement times with the
+    planner (the texts are generated before the clock starts). (domain, problem, rules or
+    None, task)."""
+    from coast_z3.constraints import constraints_from_source
     from coast_z3.domains import classical
-    from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan
+    from coast_z3.pddl import ground, parse_domain, parse_problem
+
+    domain = parse_domain(domain_text)
+    problem = parse_problem(problem_text, domain)
+    rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+             if corridor else None)
+    return domain, problem, rules, ground(domain, problem)
+
+
+def measure(spec: dict, backend: str, limit: float) -> dict:
+    from coast_z3.constraints import ConstraintBuilder, violations
+    from coast_z3.domains import classical
+    from coast_z3.pddl import validate_plan
     from coast_z3.planners import create_planner
 
     name, args, kwargs = spec["gen"]
@@ -117,12 +132,8 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
     for _ in range(5):  # best of 5 when a run is short; one run otherwise
         planner = create_planner(planner_name, **options)
         start = time.perf_counter()
-        domain = parse_domain(domain_text)
-        problem = parse_problem(problem_text, domain)
-        constraints = None
-        if spec.get("corridor"):
-            constraints = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
-        task = ground(domain, problem)
+        domain, problem, constraints, task = build(domain_text, problem_text,
+                                                   bool(spec.get("corridor")))
         front = time.perf_counter() - start
         result = planner.solve(task, constraints, deadline=time.monotonic() + limit)
         total = time.perf_counter() - start
@@ -202,9 +213,7 @@ def measure_overhead(spec: dict, backend: str, limit: float, repeats: int = 9) -
     """The corridor constraint's cost when it does not change the plan, measured in one
     process (alternating with and without, best of ``repeats`` each): across processes the
     same run varies by 30 % here, more than the effect being measured."""
-    from coast_z3.constraints import constraints_from_source
     from coast_z3.domains import classical
-    from coast_z3.pddl import ground, parse_domain, parse_problem
     from coast_z3.planners import create_planner
 
     name, args, kwargs = spec["gen"]
@@ -217,12 +226,8 @@ def measure_overhead(spec: dict, backend: str, limit: float, repeats: int = 9) -
         for corridor in (False, True):
             planner = create_planner(planner_name, **options)
             start = time.perf_counter()
-            domain = parse_domain(domain_text)
-            problem = parse_problem(problem_text, domain)
-            rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
-                     if corridor else None)
-            result = planner.solve(ground(domain, problem), rules,
-                                   deadline=time.monotonic() + limit)
+            _, _, rules, task = build(domain_text, problem_text, corridor)
+            result = planner.solve(task, rules, deadline=time.monotonic() + limit)
             best[corridor] = min(best[corridor], time.perf_counter() - start)
             lengths[corridor] = len(result.plan or ())
     return {"task": spec["task"], "family": "overhead", "backend": backend,

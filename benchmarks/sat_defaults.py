@@ -27,10 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import planners as table  # noqa: E402  (the task list of benchmarks/planners.py)
 
-from coast_z3.constraints import constraints_from_source, violations  # noqa: E402
+from coast_z3.constraints import violations  # noqa: E402
 from coast_z3.domains import classical  # noqa: E402
 from coast_z3.jsonl import open_for_append, read_jsonl  # noqa: E402
-from coast_z3.pddl import ground, parse_domain, parse_problem, validate_plan  # noqa: E402
+from coast_z3.pddl import validate_plan  # noqa: E402
 from coast_z3.planners import create_planner  # noqa: E402
 
 SAT_BACKENDS = ["z3-seq", "z3-exists", "pysat-seq", "pysat-exists"]
@@ -41,14 +41,13 @@ def _run(spec: dict, backend: str, new: bool, limit: float) -> dict:
     planner_name, options = table.BACKENDS[backend]
     if planner_name == "z3" and not new:
         options = {**options, "z3_params": {}}  # Z3's own defaults
+    domain_text = classical.domain_text(spec["domain"])
+    problem_text = getattr(classical, name)(*args, **kwargs)
     start = time.perf_counter()
     planner = create_planner(planner_name, **options)
     planner.take_guided = planner.use_lower_bound = new
-    domain = parse_domain(classical.domain_text(spec["domain"]))
-    problem = parse_problem(getattr(classical, name)(*args, **kwargs), domain)
-    rules = (constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
-             if spec.get("corridor") else None)
-    task = ground(domain, problem)
+    domain, problem, rules, task = table.build(domain_text, problem_text,
+                                               bool(spec.get("corridor")))
     result = planner.solve(task, rules, deadline=time.monotonic() + limit)
     elapsed = time.perf_counter() - start
     valid = None
