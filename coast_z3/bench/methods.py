@@ -150,15 +150,14 @@ def _refine(method: str) -> Runner:
     def run(request: RunRequest) -> Solution:
         from ..refine.solve import solve
 
-        options: dict[str, Any] = {}
-        if request.shared_outputs is not None and method in _LOOP_METHODS:
-            options["shared_outputs"] = request.shared_outputs
+        # (shared outputs apply to the incremental and viz-coast loops only; COAST's queue
+        # and exhaustive never share, whatever they are given)
         return solve(request.problem(), method=method, planner=request.planner,
                      constraints=request.constraints, max_time=request.max_time,
                      max_refinement_failures=request.max_failures, seed=request.seed,
                      feedback_size=request.feedback_size,
                      coast_encoding=request.coast_encoding if method.startswith("coast")
-                     else None, **options)
+                     else None, shared_outputs=request.shared_outputs)
 
     return run
 
@@ -194,8 +193,6 @@ def _vlm(method: str) -> Runner:
 
 
 _COAST_OPTIONS = frozenset({"coast_encoding"})
-#: the methods of solve that run MethodLoop, where shared optimistic outputs apply
-_LOOP_METHODS = ("incremental", "viz-coast")
 _LOOP_OPTIONS = frozenset({"shared_outputs"})
 _BUILTINS = (
     MethodSpec("viz-coast", "VLM-written constraints before search, feedback from planning "

@@ -70,7 +70,7 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
           max_refinement_failures: int = DEFAULT_MAX_FAILURES, seed: int = 0,
           feedback_size: int = DEFAULT_FEEDBACK_SIZE, revise: Any = None, feedback: Any = None,
           coast_encoding: str | None = None, algorithm: str | None = None,
-          stream_errors: str = "raise", shared_outputs: bool = False,
+          stream_errors: str = "raise", shared_outputs: bool | None = False,
           **pddlstream_kwargs: Any) -> Solution:
     """Plan and refine ``problem``; see the module docstring for the keywords.
 
@@ -99,7 +99,10 @@ def solve(problem: PDDLProblem, method: str | None = None, planner: str | None =
     ``shared_outputs`` (the ``incremental`` and ``viz-coast`` loops): PDDLStream's optimistic
     outputs, shared by a stream's instances until a plan relies on them
     (:func:`coast_z3.streams.problem.shared_output_streams`); the ``pddlstream`` compat
-    layer turns it on, as PDDLStream's own default. Off, every instance has its own."""
+    layer turns it on, as PDDLStream's own default. Off, every instance has its own; None
+    (a caller that passes on no choice: the bench, the VLM layer) is the default."""
+    if shared_outputs is None:
+        shared_outputs = False  # the signature's default: change both together
     clock = PhaseClock()
     if method is None:
         if algorithm is not None and algorithm not in ALGORITHM_METHODS:

@@ -169,11 +169,10 @@ def solve_with_vlm(example: ProblemContext, method: str, provider: VLMProvider |
         if reasoner is not None:
             reasoner.problem = index
         before = reasoner.talk.prompting_time_s if reasoner is not None else 0.0
-        options: dict[str, Any] = ({} if shared_outputs is None
-                                   else {"shared_outputs": shared_outputs})
         solution = solve(problem, method="viz-coast", planner=planner, constraints=constraints,
                          max_time=max_time, seed=seed, feedback_size=feedback_size,
-                         feedback=reasoner, max_refinement_failures=max_failures, **options)
+                         feedback=reasoner, max_refinement_failures=max_failures,
+                         shared_outputs=shared_outputs)
         solution.stats["method"] = method
         if reasoner is not None:
             solution.stats["prompting_time_s"] = reasoner.talk.prompting_time_s
