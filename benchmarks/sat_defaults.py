@@ -4,11 +4,14 @@
            [--repeats N] [--out FILE.jsonl]
 
 For each task of ``benchmarks/planners.py`` (the regular table and the long shelf tasks) and
-each SAT backend, the planner runs alternately with today's defaults ("new") and with the
-reference options ("old": Z3's SAT core at its own defaults, ``z3_params={}``, a greedy
-guide plan checked by the solver, ``take_guided = False``, and solver calls below the
-relaxed goal layer, ``use_lower_bound = False``: session 9's planner), best of ``--repeats``
-each. In one process, so that the ratio is not the noise between processes (±30 % here).
+each SAT backend, the planner runs alternately with today's defaults ("new") and with a
+reference ("old"), best of ``--repeats`` each. ``--reference session9`` (the default): Z3's
+SAT core at its own defaults, ``z3_params={}``, a greedy guide plan checked by the solver,
+``take_guided = False``, and solver calls below the relaxed goal layer,
+``use_lower_bound = False``: session 9's planner. ``--reference fd-core``: session 10's
+planner, today's in all but Z3's solver, ``SolverFor("QF_FD")`` instead of its bare SAT core
+(``Z3Solver.DEFAULT_CORE = "fd"``; z3 backends only). In one process, so that the ratio
+is not the noise between processes (±30 % here).
 Prints the table and the ratio new / old per row; rows are appended to ``--out`` as they
 finish and a rerun resumes. A row whose old or new run reaches ``--limit`` is reported as a
 timeout, not as a ratio.
@@ -32,24 +35,34 @@ from coast_z3.domains import classical  # noqa: E402
 from coast_z3.jsonl import open_for_append, read_jsonl  # noqa: E402
 from coast_z3.pddl import validate_plan  # noqa: E402
 from coast_z3.planners import create_planner  # noqa: E402
+from coast_z3.planners.sat.solvers import Z3Solver  # noqa: E402
 
 SAT_BACKENDS = ["z3-seq", "z3-exists", "pysat-seq", "pysat-exists"]
+REFERENCES = ("session9", "fd-core")
 
 
-def _run(spec: dict, backend: str, new: bool, limit: float) -> dict:
+def _run(spec: dict, backend: str, new: bool, limit: float,
+         reference: str = "session9") -> dict:
     name, args, kwargs = spec["gen"]
     planner_name, options = table.BACKENDS[backend]
-    if planner_name == "z3" and not new:
+    old9 = not new and reference == "session9"
+    if planner_name == "z3" and old9:
         options = {**options, "z3_params": {}}  # Z3's own defaults
     domain_text = classical.domain_text(spec["domain"])
     problem_text = getattr(classical, name)(*args, **kwargs)
-    start = time.perf_counter()
-    planner = create_planner(planner_name, **options)
-    planner.take_guided = planner.use_lower_bound = new
-    domain, problem, rules, task = table.build(domain_text, problem_text,
-                                               bool(spec.get("corridor")))
-    result = planner.solve(task, rules, deadline=time.monotonic() + limit)
-    elapsed = time.perf_counter() - start
+    core = Z3Solver.DEFAULT_CORE
+    if not new and reference == "fd-core":
+        Z3Solver.DEFAULT_CORE = "fd"
+    try:
+        start = time.perf_counter()
+        planner = create_planner(planner_name, **options)
+        planner.take_guided = planner.use_lower_bound = not old9
+        domain, problem, rules, task = table.build(domain_text, problem_text,
+                                                   bool(spec.get("corridor")))
+        result = planner.solve(task, rules, deadline=time.monotonic() + limit)
+        elapsed = time.perf_counter() - start
+    finally:
+        Z3Solver.DEFAULT_CORE = core
     valid = None
     if result.plan is not None:
         valid = validate_plan(domain, problem, result.plan).valid and not (
@@ -59,16 +72,17 @@ def _run(spec: dict, backend: str, new: bool, limit: float) -> dict:
             "conflicts": result.stats.get("conflicts")}
 
 
-def measure(spec: dict, backend: str, limit: float, repeats: int) -> dict:
+def measure(spec: dict, backend: str, limit: float, repeats: int,
+            reference: str = "session9") -> dict:
     best: dict[bool, dict] = {}
     for _ in range(repeats):
         for new in (False, True):  # alternating: a load change hits both alike
-            run = _run(spec, backend, new, limit)
+            run = _run(spec, backend, new, limit, reference)
             if new not in best or run["time_s"] < best[new]["time_s"]:
                 best[new] = run
         if max(best[False]["time_s"], best[True]["time_s"]) > 2.0:
             break  # long rows: one pair is enough, and repeats would cost minutes
-    row = {"task": spec["task"], "backend": backend}
+    row = {"task": spec["task"], "backend": backend, "reference": reference}
     for new, key in ((False, "old"), (True, "new")):
         row.update({f"{key}_{k}": v for k, v in best[new].items()})
     solved = row["old_status"] == row["new_status"] == "solved"
@@ -83,13 +97,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backends", default=",".join(SAT_BACKENDS))
     ap.add_argument("--limit", type=float, default=30.0, help="seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--reference", choices=REFERENCES, default="session9",
+                    help="what 'old' is: session 9's options, or Z3's QF_FD solver")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     backends = args.backends.split(",")
     unknown = [b for b in backends if b not in SAT_BACKENDS]
     if unknown:
         ap.error(f"not a SAT backend: {', '.join(unknown)} (use {', '.join(SAT_BACKENDS)})")
-    rows = read_jsonl(args.out, missing_ok=True) if args.out else []
+    if args.reference == "fd-core" and any(not b.startswith("z3") for b in backends):
+        ap.error("--reference fd-core compares Z3's solvers: use --backends z3-seq,z3-exists")
+    rows = [r for r in (read_jsonl(args.out, missing_ok=True) if args.out else [])
+            if r.get("reference", "session9") == args.reference]
     done = {(r["task"], r["backend"]) for r in rows}
     for spec in table.tasks(False, args.tasks):
         if spec.get("overhead"):
@@ -97,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         for backend in backends:
             if (spec["task"], backend) in done:
                 continue
-            row = measure(spec, backend, args.limit, args.repeats)
+            row = measure(spec, backend, args.limit, args.repeats, args.reference)
             rows.append(row)
             print(f"{row['task']:>24} {backend:>13} old {row['old_time_s']:.3f} s "
                   f"new {row['new_time_s']:.3f} s ratio {row['ratio']}", flush=True)

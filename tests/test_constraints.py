@@ -282,6 +282,40 @@ def test_raw_z3_callbacks(tmp_path):
         ConstraintSet.from_json(cs.to_json())
 
 
+def test_a_raw_z3_callback_with_integer_variables_is_a_clear_error(tmp_path):
+    """Z3's SAT solver gives up on integer variables (under the constraint's guard even
+    Z3's finite-domain solver would); the planner says so at once instead of answering
+    "unknown" at every horizon until its deadline. A sum of z3.If terms is fine."""
+    domain, problem = shelf(4, seed=0)
+    task = ground(domain, problem)
+    source = '''
+        import z3
+
+        TILES = ["t11", "t12", "t13", "t14", "t21", "t22", "t23", "t24", "t31", "t32",
+                 "t33", "t34"]
+
+        def constraints(c):
+            @c.z3
+            def red_waits(step, v):
+                """the red block stays put for two steps, counted"""
+                if step >= 2:
+                    return True
+                picks = z3.Sum([z3.If(v.action("pick", "red", t), 1, 0) for t in TILES])
+                return COUNT
+    '''
+    summed = load_constraints(write(tmp_path, source.replace("COUNT", "picks == 0"),
+                                    "sum.py"), domain, problem)
+    result = create_planner("z3").solve(task, summed)
+    assert result.status is PlanStatus.SOLVED
+    assert validate_plan(domain, problem, result.plan).valid
+    assert all(a.args[0] != "red" for a in result.plan[:2]), [str(a) for a in result.plan]
+    counted = load_constraints(write(tmp_path, source.replace(
+        "COUNT", "z3.And(z3.Int(f'n{step}', picks.ctx) == picks, z3.Int(f'n{step}', "
+        "picks.ctx) == 0)"), "int.py"), domain, problem)
+    with pytest.raises(PlannerError, match="cannot take a raw Z3 constraint"):
+        create_planner("z3").solve(task, counted)
+
+
 def test_raw_z3_callback_errors_are_reported(tmp_path):
     domain, problem = shelf(3, seed=0)
     task = ground(domain, problem)

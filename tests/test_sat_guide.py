@@ -197,6 +197,45 @@ def test_z3_parameters_are_set_and_a_wrong_one_fails_at_once():
         wrong.solve([], None)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_z3s_bare_sat_core_answers_as_its_finite_domain_solver_and_cadical(seed):
+    """The z3 backend's default core (Z3's SAT solver on its own) against QF_FD (the same
+    solver behind Z3's rewriting layers) and CaDiCaL, on an incremental session of random
+    3-CNF chunks near the threshold, each checked under assumptions: the same answers, models
+    that satisfy every clause, and failed assumptions that are unsat on their own."""
+    import random
+
+    from coast_z3.planners.sat.solvers import PySatSolver, Z3Solver
+
+    rng = random.Random(seed)
+    solvers = [Z3Solver(), Z3Solver(core="fd"), PySatSolver()]
+    assert solvers[0].core == "sat" and solvers[1].core == "fd"
+    clauses: list[list[int]] = []
+    num_vars = 0
+    for _ in range(8):
+        num_vars += 15
+        chunk = [[rng.choice((-1, 1)) * rng.randint(1, num_vars) for _ in range(3)]
+                 for _ in range(60)]
+        clauses += chunk
+        assumptions = [rng.choice((-1, 1)) * rng.randint(1, num_vars) for _ in range(4)]
+        answers = []
+        for s in solvers:
+            s.add(chunk, num_vars)
+            answer = s.solve(assumptions, None)
+            answers.append(answer)
+            if answer:
+                true = s.true_among(range(1, num_vars + 1))
+                assert all(any((lit > 0) == (abs(lit) in true) for lit in c) for c in clauses)
+                assert all((a > 0) == (abs(a) in true) for a in assumptions)
+            else:
+                core = s.failed_assumptions()
+                assert set(core) <= set(assumptions)
+                check = PySatSolver()
+                check.add(clauses, num_vars)
+                assert check.solve(core, None) is False
+        assert answers[0] == answers[1] == answers[2]
+
+
 def test_a_z3_planner_passes_its_parameters_and_pysat_refuses_them():
     from coast_z3.planners.base import PlannerError
 

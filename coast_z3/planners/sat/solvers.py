@@ -1,6 +1,6 @@
 """Incremental SAT back ends behind one small interface: Z3 and PySAT (CaDiCaL).
 
-Both take clauses as DIMACS integer lists. Z3 receives them in bulk as SMT-LIB2 text (one
+Both take clauses as DIMACS integer lists. Z3 receives them in bulk as DIMACS text (one
 string per chunk, parsed in C: building ``z3.Or`` objects one by one from Python costs 15-30x
 more, see NOTES.md) in a private ``z3.Context``, so solvers never share global state. Goals and,
 later, constraints are passed as assumption literals, so everything the solver learns survives
@@ -12,6 +12,8 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from typing import Any, Protocol
+
+from ...errors import PlannerError
 
 Clause = list[int]
 
@@ -49,13 +51,31 @@ def _remaining_ms(deadline: float | None) -> int | None:
 
 
 class Z3Solver:
-    """Z3 fed DIMACS text; ``logic='QF_FD'`` selects its SAT core (fastest here).
+    """Z3's incremental SAT core fed DIMACS text.
 
     Clauses go in as DIMACS (``Z3_solver_from_string`` reads it, and successive calls share
     the variables): 2.5x faster for Z3 to parse than the same clauses in SMT-LIB2, and the
     text is cheaper to build. DIMACS variable ``n`` is the Z3 constant with the *integer*
     symbol ``n`` (printed ``k!n``), which is how assumptions, model reads and raw callbacks
-    name it."""
+    name it.
+
+    Which Z3 solver (``core``): ``"sat"`` (the default) is Z3's incremental SAT solver on its
+    own. Z3's API has no constructor for it; ``SolverFor("QF_BV")`` makes a combined solver
+    whose incremental half it is, and ``ignore_solver1`` sends every check there (a check
+    with assumptions goes there anyway). ``"fd"`` is ``SolverFor("QF_FD")``: the same SAT
+    solver behind three rewriting layers (enumerations, pseudo-Boolean terms and bounded
+    integers to bits) that re-read every clause at the next check. The bare core spends
+    20-30 % less time in Z3 on recorded planning sessions, and whole z3 planner runs took
+    0.86x at the median over 76 tasks (docs/benchmarks.md, session 11). Both see the same
+    clauses, but the layers sort each clause's literals (positive ones first), so the SAT
+    solver numbers its variables in another order: 52 of those 76 runs had the same
+    conflicts, the others more or fewer (61.3k against 62.4k in all), as any change to the
+    formula's order gives. What the layers add is out of a planner's reach anyway: bounded
+    integers need their bounds asserted on their own, and a raw callback's formula is always
+    guarded by its constraint's literal. Raw callbacks keep Booleans, ``z3.If`` sums
+    compared with constants, ``z3.AtMost`` / ``z3.PbLe`` and bit-vectors; integer or real
+    variables end in a :class:`PlannerError` at the solver's first check (Z3:
+    ``sat.giveup``), where Z3 would answer "unknown" at every horizon."""
 
     name = "z3"
     #: Parameters of Z3's SAT core set on every solver. At Z3's defaults every incremental
@@ -69,17 +89,22 @@ class Z3Solver:
     #: (441 conflicts became 1,352); session 9's ``simplify.delay=1000`` (burst kept) made
     #: blocksworld-16/20 1.3-2.3x slower.
     PARAMS: dict[str, int | bool | str] = {"sat.burst_search": 0, "sat.simplify.delay": 4000}
+    CORES = ("sat", "fd")
+    DEFAULT_CORE = "sat"
 
-    def __init__(self, logic: str | None = "QF_FD", context=None,
+    def __init__(self, core: str | None = None, context=None,
                  params: dict[str, int | bool | str] | None = None) -> None:
         import z3
 
+        core = self.DEFAULT_CORE if core is None else core
+        if core not in self.CORES:
+            raise ValueError(f"unknown Z3 core {core!r}; choose from {', '.join(self.CORES)}")
         self._z3 = z3
-        # a Z3 context costs ~7-13 ms to make: a planner passes one for all its solvers
+        # a Z3 context costs ~1-13 ms to make: a planner passes one for all its solvers
         self.ctx = context if context is not None else z3.Context()
-        self.solver = z3.SolverFor(logic, ctx=self.ctx) if logic else z3.Solver(ctx=self.ctx)
-        for key, value in (self.PARAMS if params is None else params).items():
-            self.solver.set(key, value)
+        self._params = dict(self.PARAMS if params is None else params)
+        self.core = core
+        self.solver = self._make(core)
         self.declared = 0
         self._model: Any = None  # a z3.ModelRef after a satisfiable solve
         self._core: list[int] = []
@@ -89,6 +114,16 @@ class Z3Solver:
         self._no_sorts = (z3.Sort * 0)()
         self._pending: list[int] = []  # DIMACS literals, each clause ended by 0
         self._count = 0  # clauses in _pending
+
+    def _make(self, core: str):
+        z3 = self._z3
+        solver = z3.SolverFor("QF_BV" if core == "sat" else "QF_FD", ctx=self.ctx)
+        options = dict(self._params)
+        if core == "sat":
+            options["ignore_solver1"] = True
+        if options:
+            solver.set(**options)
+        return solver
 
     def add(self, clauses: Sequence[Clause], num_vars: int) -> None:
         # buffered until the next solve: every from_string call costs ~2 ms on its own
@@ -125,10 +160,19 @@ class Z3Solver:
         z3 = self._z3
         self._flush()
         ms = _remaining_ms(deadline)
-        self.solver.set("timeout", ms if ms is not None else 4294967295)
-        self.solver.set("max_conflicts", conflicts if conflicts is not None else 4294967295)
+        limits: dict[str, int | bool] = {
+            "timeout": ms if ms is not None else 4294967295,
+            "max_conflicts": conflicts if conflicts is not None else 4294967295}
+        if self.core == "sat":  # the combined solver re-reads its own options at every set
+            limits["ignore_solver1"] = True
+        self.solver.set(**limits)
         lits = [self.boolean(a) if a > 0 else z3.Not(self.boolean(-a)) for a in assumptions]
         answer = self.solver.check(*lits)
+        if answer == z3.unknown and "sat.giveup" in self.solver.reason_unknown():
+            raise PlannerError("Z3's SAT solver cannot take a raw Z3 constraint's terms "
+                               "(integer or real variables?); write it with Booleans, "
+                               "z3.If sums compared with constants, z3.AtMost or z3.PbLe: "
+                               + self.solver.reason_unknown().strip())
         if answer == z3.sat:
             self._model = self.solver.model()
             return True
@@ -139,38 +183,43 @@ class Z3Solver:
             return False
         return None
 
-    def _decl(self, var: int):
-        decl = self._decls.get(var)
-        if decl is None:
-            z3, ctx = self._z3, self.ctx.ref()
-            if self._bool_sort is None:
-                self._bool_sort = z3.Z3_mk_bool_sort(ctx)
-                z3.Z3_inc_ref(ctx, z3.Z3_sort_to_ast(ctx, self._bool_sort))
-            decl = z3.Z3_mk_func_decl(ctx, z3.Z3_mk_int_symbol(ctx, var), 0, self._no_sorts,
-                                      self._bool_sort)
-            z3.Z3_inc_ref(ctx, z3.Z3_func_decl_to_ast(ctx, decl))  # lives with the context
-            self._decls[var] = decl
-        return decl
-
     def true_among(self, variables: Sequence[int]) -> set[int]:
         # Only the asked variables, through the C API: printing the whole model (or creating
         # a Python Bool per variable) costs 10x more on planning-sized models (NOTES.md).
+        # Z3's Python wrappers ask Z3 for its error code after every call, which doubled the
+        # cost of this loop (~5 µs a variable on its first read, the func_decl made; 1.4
+        # after): the loop calls the C functions themselves and looks at the error code
+        # once at the end.
         z3, ctx, model = self._z3, self.ctx.ref(), self._model.model
-        interp, value = z3.Z3_model_get_const_interp, z3.Z3_get_bool_value
-        decls, make = self._decls, self._decl
+        interp = _unchecked(z3.Z3_model_get_const_interp)
+        value = _unchecked(z3.Z3_get_bool_value)
+        decls = self._decls
+        missing = [var for var in variables if var not in decls]
+        if missing:
+            symbol = _unchecked(z3.Z3_mk_int_symbol)
+            func_decl = _unchecked(z3.Z3_mk_func_decl)
+            inc_ref, to_ast = _unchecked(z3.Z3_inc_ref), _unchecked(z3.Z3_func_decl_to_ast)
+            if self._bool_sort is None:
+                self._bool_sort = z3.Z3_mk_bool_sort(ctx)
+                z3.Z3_inc_ref(ctx, z3.Z3_sort_to_ast(ctx, self._bool_sort))
+            bool_sort, no_sorts = self._bool_sort, self._no_sorts
+            for var in missing:
+                decl = func_decl(ctx, symbol(ctx, var), 0, no_sorts, bool_sort)
+                inc_ref(ctx, to_ast(ctx, decl))  # lives with the context
+                decls[var] = decl
         true: set[int] = set()
         for var in variables:
-            decl = decls.get(var) or make(var)
-            ast = interp(ctx, model, decl)
+            ast = interp(ctx, model, decls[var])
             if ast and value(ctx, ast) == 1:  # Z3_L_TRUE; absent from the model: don't care
                 true.add(var)
+        _raise_z3_error(ctx)
         return true
 
     def failed_assumptions(self) -> list[int]:
         return list(self._core)
 
     def set_phases(self, literals: Sequence[int]) -> None:
-        # Z3's initial values are its SAT core's phases (QF_FD; checked in the tests)
+        # Z3's initial values are its SAT core's phases (both cores; checked in the tests)
         z3, ctx = self._z3, self.ctx.ref()
         self._flush()
         true, false = z3.BoolVal(True, self.ctx), z3.BoolVal(False, self.ctx)
@@ -186,6 +235,23 @@ class Z3Solver:
             if key in names:
                 return int(stats.get_key_value(key))
         return 0
+
+
+def _unchecked(function):
+    """The ctypes function behind one of Z3's Python wrappers (``z3core``), which call Z3's
+    ``Z3_get_error_code`` after every call; the wrapper itself where it has another form."""
+    defaults = getattr(function, "__defaults__", None) or ()
+    raw = getattr(defaults[0], "f", None) if defaults else None
+    return raw if callable(raw) else function
+
+
+def _raise_z3_error(ctx) -> None:
+    """Raise Z3's pending error, as its wrappers do after each call."""
+    import z3
+
+    code = z3.Z3_get_error_code(ctx)
+    if code != z3.Z3_OK:
+        raise z3.Z3Exception(z3.Z3_get_error_msg(ctx, code))
 
 
 def check_z3_params(params: dict[str, int | bool | str]) -> None:
