@@ -8,9 +8,9 @@ each SAT backend, the planner runs alternately with today's defaults ("new") and
 reference ("old"), best of ``--repeats`` each. ``--reference session9`` (the default): Z3's
 SAT core at its own defaults, ``z3_params={}``, a greedy guide plan checked by the solver,
 ``take_guided = False``, and solver calls below the relaxed goal layer,
-``use_lower_bound = False``: session 9's planner. ``--reference fd-core``: session 10's
-planner, today's in all but Z3's solver, ``SolverFor("QF_FD")`` instead of its bare SAT core
-(``Z3Solver.DEFAULT_CORE = "fd"``; z3 backends only). In one process, so that the ratio
+``use_lower_bound = False``: session 9's planner. ``--reference sat-core``: today's planner
+on Z3's bare SAT solver instead of ``SolverFor("QF_FD")`` (``Z3Solver.DEFAULT_CORE = "sat"``;
+z3 backends only; see ``Z3Solver``). In one process, so that the ratio
 is not the noise between processes (±30 % here).
 Prints the table and the ratio new / old per row; rows are appended to ``--out`` as they
 finish and a rerun resumes. A row whose old or new run reaches ``--limit`` is reported as a
@@ -38,7 +38,7 @@ from coast_z3.planners import create_planner  # noqa: E402
 from coast_z3.planners.sat.solvers import Z3Solver  # noqa: E402
 
 SAT_BACKENDS = ["z3-seq", "z3-exists", "pysat-seq", "pysat-exists"]
-REFERENCES = ("session9", "fd-core")
+REFERENCES = ("session9", "sat-core")
 
 
 def _run(spec: dict, backend: str, new: bool, limit: float,
@@ -51,8 +51,8 @@ def _run(spec: dict, backend: str, new: bool, limit: float,
     domain_text = classical.domain_text(spec["domain"])
     problem_text = getattr(classical, name)(*args, **kwargs)
     core = Z3Solver.DEFAULT_CORE
-    if not new and reference == "fd-core":
-        Z3Solver.DEFAULT_CORE = "fd"
+    if not new and reference == "sat-core":
+        Z3Solver.DEFAULT_CORE = "sat"
     try:
         start = time.perf_counter()
         planner = create_planner(planner_name, **options)
@@ -98,15 +98,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit", type=float, default=30.0, help="seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--reference", choices=REFERENCES, default="session9",
-                    help="what 'old' is: session 9's options, or Z3's QF_FD solver")
+                    help="what 'old' is: session 9's options, or Z3's bare SAT solver")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     backends = args.backends.split(",")
     unknown = [b for b in backends if b not in SAT_BACKENDS]
     if unknown:
         ap.error(f"not a SAT backend: {', '.join(unknown)} (use {', '.join(SAT_BACKENDS)})")
-    if args.reference == "fd-core" and any(not b.startswith("z3") for b in backends):
-        ap.error("--reference fd-core compares Z3's solvers: use --backends z3-seq,z3-exists")
+    if args.reference == "sat-core" and any(not b.startswith("z3") for b in backends):
+        ap.error("--reference sat-core compares Z3's solvers: use --backends z3-seq,z3-exists")
     rows = [r for r in (read_jsonl(args.out, missing_ok=True) if args.out else [])
             if r.get("reference", "session9") == args.reference]
     done = {(r["task"], r["backend"]) for r in rows}

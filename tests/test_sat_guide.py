@@ -199,16 +199,17 @@ def test_z3_parameters_are_set_and_a_wrong_one_fails_at_once():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_z3s_bare_sat_core_answers_as_its_finite_domain_solver_and_cadical(seed):
-    """The z3 backend's default core (Z3's SAT solver on its own) against QF_FD (the same
-    solver behind Z3's rewriting layers) and CaDiCaL, on an incremental session of random
-    3-CNF chunks near the threshold, each checked under assumptions: the same answers, models
-    that satisfy every clause, and failed assumptions that are unsat on their own."""
+    """Z3's SAT solver on its own (``core="sat"``, the benchmark's reference) against QF_FD
+    (the z3 backend's default: the same solver behind Z3's rewriting layers) and CaDiCaL, on
+    an incremental session of random 3-CNF chunks near the threshold, each checked under
+    assumptions: the same answers, models that satisfy every clause, and failed assumptions
+    that are unsat on their own."""
     import random
 
     from coast_z3.planners.sat.solvers import PySatSolver, Z3Solver
 
     rng = random.Random(seed)
-    solvers = [Z3Solver(), Z3Solver(core="fd"), PySatSolver()]
+    solvers = [Z3Solver(core="sat"), Z3Solver(), PySatSolver()]
     assert solvers[0].core == "sat" and solvers[1].core == "fd"
     clauses: list[list[int]] = []
     num_vars = 0

@@ -59,23 +59,26 @@ class Z3Solver:
     symbol ``n`` (printed ``k!n``), which is how assumptions, model reads and raw callbacks
     name it.
 
-    Which Z3 solver (``core``): ``"sat"`` (the default) is Z3's incremental SAT solver on its
-    own. Z3's API has no constructor for it; ``SolverFor("QF_BV")`` makes a combined solver
-    whose incremental half it is, and ``ignore_solver1`` sends every check there (a check
-    with assumptions goes there anyway). ``"fd"`` is ``SolverFor("QF_FD")``: the same SAT
+    Which Z3 solver (``core``): ``"fd"`` (the default) is ``SolverFor("QF_FD")``, Z3's SAT
     solver behind three rewriting layers (enumerations, pseudo-Boolean terms and bounded
-    integers to bits) that re-read every clause at the next check. The bare core spends
-    20-30 % less time in Z3 on recorded planning sessions, and whole z3 planner runs took
-    0.86x at the median over 76 tasks (docs/benchmarks.md, session 11). Both see the same
-    clauses, but the layers sort each clause's literals (positive ones first), so the SAT
-    solver numbers its variables in another order: 52 of those 76 runs had the same
-    conflicts, the others more or fewer (61.3k against 62.4k in all), as any change to the
-    formula's order gives. What the layers add is out of a planner's reach anyway: bounded
-    integers need their bounds asserted on their own, and a raw callback's formula is always
-    guarded by its constraint's literal. Raw callbacks keep Booleans, ``z3.If`` sums
-    compared with constants, ``z3.AtMost`` / ``z3.PbLe`` and bit-vectors; integer or real
-    variables end in a :class:`PlannerError` at the solver's first check (Z3:
-    ``sat.giveup``), where Z3 would answer "unknown" at every horizon."""
+    integers to bits) that re-read every clause at the next check. ``"sat"`` is the SAT
+    solver on its own: Z3's API has no constructor for it, but ``SolverFor("QF_BV")`` makes a
+    combined solver whose incremental half it is, and ``ignore_solver1`` sends every check
+    there. The bare solver spends 20-30 % less time in Z3 on recorded planning sessions (whole
+    z3 runs 0.86-0.91x at the median, docs/benchmarks.md, session 11), but the layers sort
+    each clause's literals (positive ones first), so the two number their SAT variables in
+    different orders and search differently: equal conflicts in total over 76 small and
+    medium tasks, but up to 2.5x the conflicts on hard blocksworld ∃-step tasks
+    (blocksworld-16 of the planner table 3.1 -> 6.4 s) and gripper-10 ∃-step 914 -> 5,601.
+    Neither order is better in principle, but the planner table's rows may not get slower,
+    so ``"fd"`` stays; ``"sat"`` is kept for that comparison
+    (``benchmarks/sat_defaults.py --reference sat-core``).
+
+    Integer or real variables in a raw callback end in a :class:`PlannerError` at the
+    solver's first check: under the constraint's guard literal neither solver can take them
+    (Z3: ``sat.giveup``), and Z3 would answer "unknown" at every horizon until the deadline.
+    Booleans, ``z3.If`` sums compared with constants, ``z3.AtMost`` / ``z3.PbLe`` and
+    bit-vectors are fine."""
 
     name = "z3"
     #: Parameters of Z3's SAT core set on every solver. At Z3's defaults every incremental
@@ -90,7 +93,7 @@ class Z3Solver:
     #: blocksworld-16/20 1.3-2.3x slower.
     PARAMS: dict[str, int | bool | str] = {"sat.burst_search": 0, "sat.simplify.delay": 4000}
     CORES = ("sat", "fd")
-    DEFAULT_CORE = "sat"
+    DEFAULT_CORE = "fd"
 
     def __init__(self, core: str | None = None, context=None,
                  params: dict[str, int | bool | str] | None = None) -> None:
