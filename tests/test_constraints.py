@@ -312,7 +312,7 @@ def test_a_raw_z3_callback_with_integer_variables_is_a_clear_error(tmp_path):
     counted = load_constraints(write(tmp_path, source.replace(
         "COUNT", "z3.And(z3.Int(f'n{step}', picks.ctx) == picks, z3.Int(f'n{step}', "
         "picks.ctx) == 0)"), "int.py"), domain, problem)
-    with pytest.raises(PlannerError, match="cannot take a raw Z3 constraint"):
+    with pytest.raises(PlannerError, match=r"raw Z3 constraints c1 \(line \d+\): Z3's SAT solver cannot"):
         create_planner("z3").solve(task, counted)
 
 

@@ -323,7 +323,13 @@ class SatSession:
                     self._add(self.encoding.start_symmetry())
                     self.encode_s += time.perf_counter() - t0
                 tracks.append(symmetry)
-            answer = self.solver.solve([goal, *tracks, *fixed], deadline, conflicts)
+            try:
+                answer = self.solver.solve([goal, *tracks, *fixed], deadline, conflicts)
+            except PlannerError as exc:  # a raw callback's terms (Z3Solver.solve): name them
+                raw = [act.constraint for act in self.active.values()
+                       if isinstance(act.constraint, Z3Callback)]
+                names = ", ".join(f"{c.id} (line {c.line})" for c in raw) or "none"
+                raise PlannerError(f"raw Z3 constraints {names}: {exc}") from exc
             self._plans.pop(horizon, None)
             if answer is False and not fixed:
                 failed = set(self.solver.failed_assumptions())

@@ -174,8 +174,8 @@ class Z3Solver:
         if answer == z3.unknown and "sat.giveup" in self.solver.reason_unknown():
             raise PlannerError("Z3's SAT solver cannot take a raw Z3 constraint's terms "
                                "(integer or real variables?); write it with Booleans, "
-                               "z3.If sums compared with constants, z3.AtMost or z3.PbLe: "
-                               + self.solver.reason_unknown().strip())
+                               "z3.If sums compared with constants, z3.AtMost or z3.PbLe. "
+                               "Z3: " + " ".join(self.solver.reason_unknown().split()))
         if answer == z3.sat:
             self._model = self.solver.model()
             return True
