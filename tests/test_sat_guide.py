@@ -237,6 +237,24 @@ def test_z3s_bare_sat_core_answers_as_its_finite_domain_solver_and_cadical(seed)
         assert answers[0] == answers[1] == answers[2]
 
 
+def test_z3_model_reads_call_z3_unchecked_and_still_raise_its_errors():
+    """true_among calls Z3's C functions without the wrappers' check after each call; an
+    error one of them leaves is raised at the end all the same."""
+    import z3
+
+    from coast_z3.planners.sat.solvers import Z3Solver, _raise_z3_error, _unchecked
+
+    assert _unchecked(z3.Z3_get_symbol_int) is not z3.Z3_get_symbol_int
+    ctx = z3.Context()
+    _unchecked(z3.Z3_get_symbol_int)(ctx.ref(), z3.Z3_mk_string_symbol(ctx.ref(), "x"))
+    with pytest.raises(z3.Z3Exception):
+        _raise_z3_error(ctx.ref())
+    s = Z3Solver()
+    s.add([[1, -2], [2, 3], [-3]], 3)
+    assert s.solve([], None)
+    assert s.true_among([1, 2, 3]) == {1, 2} == s.true_among([3, 2, 1])
+
+
 def test_a_z3_planner_passes_its_parameters_and_pysat_refuses_them():
     from coast_z3.planners.base import PlannerError
 

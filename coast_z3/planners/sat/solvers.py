@@ -252,9 +252,9 @@ def _raise_z3_error(ctx) -> None:
     """Raise Z3's pending error, as its wrappers do after each call."""
     import z3
 
-    code = z3.Z3_get_error_code(ctx)
+    code = _unchecked(z3.Z3_get_error_code)(ctx)
     if code != z3.Z3_OK:
-        raise z3.Z3Exception(z3.Z3_get_error_msg(ctx, code))
+        raise z3.Z3Exception(_unchecked(z3.Z3_get_error_msg)(ctx, code))
 
 
 def check_z3_params(params: dict[str, int | bool | str]) -> None:
