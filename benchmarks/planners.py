@@ -118,8 +118,27 @@ def build(domain_text: str, problem_text: str, corridor: bool):
     return domain, problem, rules, ground(domain, problem)
 
 
+def learned_block(domain, problem, task, plan, constraints):
+    """``constraints`` and one more state-action block, as COAST learns after a refinement
+    failure: the plan's first pick, forbidden in the state it was taken in (every ``on``
+    fact of that state)."""
+    from coast_z3.constraints import ConstraintBuilder
+
+    first = next(a for a in plan if a.name == "pick")
+    state = task.initial_state()
+    for action in plan:
+        if action is first:
+            break
+        state = task.apply(action, state)
+    c = ConstraintBuilder(domain, problem)
+    on = [task.facts[f] for f in sorted(state) if task.facts[f].predicate == "on"]
+    when = c.all_of(*(c.fact(a.predicate, *a.args) for a in on))
+    c.forbid(c.action(first.name, *first.args), when=when, id="learned-block")
+    return constraints.with_constraints(*c.build().constraints)
+
+
 def measure(spec: dict, backend: str, limit: float) -> dict:
-    from coast_z3.constraints import ConstraintBuilder, violations
+    from coast_z3.constraints import violations
     from coast_z3.domains import classical
     from coast_z3.pddl import validate_plan
     from coast_z3.planners import create_planner
@@ -156,19 +175,9 @@ def measure(spec: dict, backend: str, limit: float) -> dict:
         row["process_s"], row["process_status"] = measure_process(spec, backend, limit)
     if (result.plan and constraints is not None and planner_name in ("z3", "pysat")
             and not spec.get("process")):  # long tasks: a cold replan would double the run
-        # replanning: one more state-action block (the first pick, in the state it was
-        # taken in), warm on the live planner vs cold on a fresh one
-        first = next(a for a in result.plan if a.name == "pick")
-        state = task.initial_state()
-        for action in result.plan:
-            if action is first:
-                break
-            state = task.apply(action, state)
-        c = ConstraintBuilder(domain, problem)
-        on = [task.facts[f] for f in sorted(state) if task.facts[f].predicate == "on"]
-        when = c.all_of(*(c.fact(a.predicate, *a.args) for a in on))
-        c.forbid(c.action(first.name, *first.args), when=when, id="learned-block")
-        more = constraints.with_constraints(*c.build().constraints)
+        # replanning: one more state-action block, warm on the live planner vs cold on a
+        # fresh one
+        more = learned_block(domain, problem, task, result.plan, constraints)
         t0 = time.perf_counter()
         warm = planner.solve(task, more, deadline=time.monotonic() + limit)
         row["replan_warm_s"] = time.perf_counter() - t0

@@ -37,6 +37,18 @@ def test_planner_benchmark_measures_and_summarises(tmp_path):
     assert bench._load(out) == [row]
 
 
+def test_replan_benchmark_compares_both_clause_paths_and_resumes(tmp_path, capsys):
+    bench = _module("replan")
+    out = tmp_path / "replan.jsonl"
+    assert bench.main(["--tasks", "shelf-4+corridor", "--backends", "z3-seq", "--repeats", "1",
+                       "--out", str(out)]) == 0
+    [row] = read_jsonl(out)
+    assert row["task"] == "shelf-4+corridor" and row["same_search"] and row["ratio"] > 0
+    assert bench.main(["--tasks", "shelf-4+corridor", "--backends", "z3-seq",
+                       "--out", str(out)]) == 0  # resumed: nothing measured again
+    assert len(read_jsonl(out)) == 1 and "| shelf-4+corridor | z3-seq |" in capsys.readouterr().out
+
+
 def test_motion_benchmark_summary_and_resume(tmp_path):
     bench = _module("motion")
     out = tmp_path / "rows.jsonl"

@@ -255,6 +255,75 @@ def test_z3_model_reads_call_z3_unchecked_and_still_raise_its_errors():
     assert s.true_among([1, 2, 3]) == {1, 2} == s.true_among([3, 2, 1])
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_clauses_asserted_one_by_one_arrive_as_z3s_dimacs_reader_orders_them(seed):
+    """Z3Solver asserts a small chunk through the C API in the order Z3's DIMACS reader
+    would give: compared with what the reader itself asserts (the combined solver lists
+    its assertions), and chunks it would simplify (a unit, a repeated variable) stay on
+    the DIMACS path."""
+    import random
+
+    import z3
+
+    from coast_z3.planners.sat.solvers import _as_read_from_dimacs
+
+    def literal(term) -> int:
+        if z3.is_not(term):
+            return -literal(term.children()[0])
+        return int(str(term).split("!")[1])
+
+    rng = random.Random(seed)
+    for _ in range(60):
+        n = rng.randint(5, 30)
+        clauses = [[v * rng.choice((-1, 1)) for v in rng.sample(range(1, n + 1),
+                                                                   rng.choice((2, 2, 3, 4)))]
+                   for _ in range(rng.randint(1, 40))]
+        flat = [x for c in clauses for x in (*c, 0)]
+        reader = z3.SolverFor("QF_BV", ctx=z3.Context())
+        reader.from_string(f"p cnf {n} {len(clauses)}\n" + " ".join(map(str, flat)))
+        read = [[literal(t) for t in (a.children() if z3.is_or(a) else [a])]
+                for a in reader.assertions()]
+        assert _as_read_from_dimacs(flat) == read
+    assert _as_read_from_dimacs([1, 2, 0, 3, 0]) is None  # a unit
+    assert _as_read_from_dimacs([1, -1, 2, 0]) is None  # a tautology
+
+
+@pytest.mark.parametrize("encoding", ["seq", "exists"])
+def test_small_chunks_through_the_c_api_leave_z3s_search_unchanged(monkeypatch, encoding):
+    """Every chunk Z3Solver may assert one by one (forced here for all of them) gives the
+    same plans, solver calls and conflicts as the DIMACS reader, replans included."""
+    from coast_z3.planners.sat.solvers import Z3Solver
+
+    domain = parse_domain(classical.domain_text("shelf"))
+    problem = parse_problem(classical.shelf(5, seed=0), domain)
+    rules = constraints_from_source(classical.SHELF_CORRIDOR, domain, problem)
+    task = ground(domain, problem)
+    runs = {}
+    asserted = []
+    one_by_one = Z3Solver._assert_clauses
+    monkeypatch.setattr(Z3Solver, "_assert_clauses",
+                        lambda self, clauses: (asserted.append(len(clauses)),
+                                               one_by_one(self, clauses)))
+    for cost in (0.0, 1e9):
+        monkeypatch.setattr(Z3Solver, "ASSERT_US_PER_CLAUSE", cost)
+        planner = create_planner("z3", encoding=encoding)
+        first = planner.solve(task, rules)
+        pick = next(a for a in first.plan if a.name == "pick")
+        state = task.initial_state()
+        for a in first.plan[:first.plan.index(pick)]:
+            state = task.apply(a, state)
+        c = ConstraintBuilder(domain, problem)  # a refinement failure learned, as in COAST
+        on = [task.facts[f] for f in sorted(state) if task.facts[f].predicate == "on"]
+        c.forbid(c.action(pick.name, *pick.args),
+                 when=c.all_of(*(c.fact(x.predicate, *x.args) for x in on)), id="learned")
+        second = planner.solve(task, rules.with_constraints(*c.build().constraints))
+        assert second.status is PlanStatus.SOLVED and second.stats["reused_session"]
+        runs[cost] = [([str(a) for a in r.plan], r.stats["solver_calls"], r.stats["conflicts"])
+                      for r in (first, second)]
+    assert runs[0.0] == runs[1e9]
+    assert len(asserted) >= 3  # the session's chunks, the learned constraint's among them
+
+
 def test_a_z3_planner_passes_its_parameters_and_pysat_refuses_them():
     from coast_z3.planners.base import PlannerError
 

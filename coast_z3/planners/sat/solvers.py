@@ -117,6 +117,7 @@ class Z3Solver:
         self._no_sorts = (z3.Sort * 0)()
         self._pending: list[int] = []  # DIMACS literals, each clause ended by 0
         self._count = 0  # clauses in _pending
+        self._literal_asts: dict[int, Any] = {}  # DIMACS literal -> its Z3 term (pointer)
 
     def _make(self, core: str):
         z3 = self._z3
@@ -137,11 +138,64 @@ class Z3Solver:
             pending.append(0)
         self._count += len(clauses)
 
+    #: Costs that decide how a chunk goes in (µs, measured in session 11): Z3's DIMACS reader
+    #: makes one constant per variable up to the chunk's largest on every call (~0.35 each,
+    #: so ten clauses for a live session of 8,000 variables cost ~3 ms), then ~2 a clause;
+    #: a clause asserted through the C API costs ~5, or ~12 when its literals are new to
+    #: this path. A chunk takes the C API when that is cheaper even at 12: a replan's few
+    #: new clauses, not a new step's thousands.
+    DIMACS_US_PER_VARIABLE = 0.35
+    ASSERT_US_PER_CLAUSE = 12.0
+
     def _flush(self) -> None:
-        if self._pending:
+        if not self._pending:
+            return
+        clauses = None
+        if self._count * self.ASSERT_US_PER_CLAUSE < self.declared * self.DIMACS_US_PER_VARIABLE:
+            clauses = _as_read_from_dimacs(self._pending)
+        if clauses is not None:
+            self._assert_clauses(clauses)
+        else:
             header = f"p cnf {self.declared} {self._count}\n"
             self.solver.from_string(header + " ".join(map(str, self._pending)))
-            self._pending, self._count = [], 0
+        self._pending, self._count = [], 0
+
+    def _assert_clauses(self, clauses: list[list[int]]) -> None:
+        """Assert clauses one by one through the C API, in the order and literal order in
+        which Z3's DIMACS reader would have asserted them (:func:`_as_read_from_dimacs`),
+        so the solver sees the same formula either way and searches alike."""
+        z3, ctx = self._z3, self.ctx.ref()
+        mk_or, assert_ = _unchecked(z3.Z3_mk_or), _unchecked(z3.Z3_solver_assert)
+        inc_ref, dec_ref = _unchecked(z3.Z3_inc_ref), _unchecked(z3.Z3_dec_ref)
+        solver, asts = self.solver.solver, self._literal_asts
+        for clause in clauses:
+            args = (z3.Ast * len(clause))(*[asts.get(lit) or self._literal_ast(lit)
+                                            for lit in clause])
+            formula = mk_or(ctx, len(clause), args)
+            inc_ref(ctx, formula)
+            assert_(ctx, solver, formula)
+            dec_ref(ctx, formula)
+        _raise_z3_error(ctx)
+
+    def _literal_ast(self, lit: int):
+        """The term of a DIMACS literal, made through the C API (Z3's Python objects cost
+        ~10x more) and referenced for the context's lifetime, as the model reads' decls."""
+        z3, ctx = self._z3, self.ctx.ref()
+        inc_ref = _unchecked(z3.Z3_inc_ref)
+        if -lit in self._literal_asts and lit < 0:
+            positive = self._literal_asts[-lit]
+        else:
+            positive = _unchecked(z3.Z3_mk_const)(
+                ctx, _unchecked(z3.Z3_mk_int_symbol)(ctx, abs(lit)),
+                _unchecked(z3.Z3_mk_bool_sort)(ctx))
+            inc_ref(ctx, positive)
+            self._literal_asts[abs(lit)] = positive
+        if lit > 0:
+            return positive
+        negative = _unchecked(z3.Z3_mk_not)(ctx, positive)
+        inc_ref(ctx, negative)
+        self._literal_asts[lit] = negative
+        return negative
 
     def add_expr(self, expr) -> None:
         """Assert a z3 Boolean built in this solver's context (raw callbacks)."""
@@ -238,6 +292,36 @@ class Z3Solver:
             if key in names:
                 return int(stats.get_key_value(key))
         return 0
+
+
+def _as_read_from_dimacs(flat: list[int]) -> list[list[int]] | None:
+    """The clauses of a DIMACS literal list (each clause ended by 0) in the order in which
+    Z3's DIMACS reader hands them to the solver, or None for a chunk it would transform.
+
+    The reader fills a scratch SAT solver and converts it back (``sat2goal``): binary
+    clauses first, as its watch lists hold them (by the index of the negated smaller
+    literal, where v has index 2v and -v 2v+1; in the order given within one list), then
+    the longer clauses in the order given; every clause's literals sorted by that index.
+    A chunk with a unit, an empty clause, a repeated variable in a clause or a tautology
+    is propagated or simplified there first, so it stays on the DIMACS path."""
+    binary: list[list[int]] = []
+    longer: list[list[int]] = []
+    clause: list[int] = []
+    for lit in flat:
+        if lit:
+            clause.append(lit)
+            continue
+        if len(clause) < 2 or len({abs(x) for x in clause}) != len(clause):
+            return None
+        clause.sort(key=_literal_index)
+        (binary if len(clause) == 2 else longer).append(clause)
+        clause = []
+    binary.sort(key=lambda c: _literal_index(c[0]) ^ 1)  # the watch list of its negation
+    return binary + longer
+
+
+def _literal_index(lit: int) -> int:
+    return 2 * lit if lit > 0 else -2 * lit + 1
 
 
 def _unchecked(function):
