@@ -74,36 +74,44 @@ def measure(spec: dict, backend: str, repeats: int, limit: float) -> dict:
             "conflicts": new[2]}
 
 
+def _z3_backends(text: str) -> list[str]:
+    names = text.split(",")
+    wrong = [b for b in names if b not in Z3_BACKENDS]
+    if wrong:
+        raise argparse.ArgumentTypeError(f"not a z3 backend: {', '.join(wrong)}")
+    return names
+
+
+def _report(row: dict, out: str | None) -> dict:
+    """Print one measured row and append it to ``out`` (a torn last line is cut first)."""
+    print(f"{row['task']:>24} {row['backend']:>10} DIMACS {row['dimacs_s'] * 1000:7.1f} ms "
+          f"C API {row['c_api_s'] * 1000:7.1f} ms ratio {row['ratio']} "
+          f"same search {row['same_search']}", flush=True)
+    if out:
+        with open_for_append(out) as f:
+            f.write(json.dumps(row) + "\n")
+    return row
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tasks", default="shelf,shelf-open,shelf-long",
                     help="families or task names, comma-separated (corridor tasks only)")
-    ap.add_argument("--backends", default=",".join(Z3_BACKENDS))
+    ap.add_argument("--backends", default=Z3_BACKENDS, type=_z3_backends,
+                    help=f"comma-separated, of {', '.join(Z3_BACKENDS)}")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--limit", type=float, default=30.0, help="seconds per solve")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    backends = args.backends.split(",")
-    unknown = [b for b in backends if b not in Z3_BACKENDS]
-    if unknown:
-        ap.error(f"not a z3 backend: {', '.join(unknown)} (use {', '.join(Z3_BACKENDS)})")
+    backends = args.backends
     rows = read_jsonl(args.out, missing_ok=True) if args.out else []
     done = {(r["task"], r["backend"]) for r in rows}
-    for spec in table.tasks(False, args.tasks):
-        if not spec.get("corridor"):
-            continue  # the learned block joins the corridor rule
-        for backend in backends:
-            if (spec["task"], backend) in done:
-                continue
-            row = measure(spec, backend, args.repeats, args.limit)
-            rows.append(row)
-            print(f"{row['task']:>24} {backend:>10} DIMACS {row['dimacs_s'] * 1000:7.1f} ms "
-                  f"C API {row['c_api_s'] * 1000:7.1f} ms ratio {row['ratio']} "
-                  f"same search {row['same_search']}", flush=True)
-            if args.out:
-                with open_for_append(args.out) as f:
-                    f.write(json.dumps(row) + "\n")
+    todo = [(spec, backend) for spec in table.tasks(False, args.tasks)
+            if spec.get("corridor")  # the learned block joins the corridor rule
+            for backend in backends if (spec["task"], backend) not in done]
+    for spec, backend in todo:
+        rows.append(_report(measure(spec, backend, args.repeats, args.limit), args.out))
     print("\n| task | backend | DIMACS ms | C API ms | C API / DIMACS | same plan and conflicts |"
           "\n|---|---|---:|---:|---:|---|")
     for r in rows:
