@@ -51,13 +51,14 @@ def _remaining_ms(deadline: float | None) -> int | None:
 
 
 class Z3Solver:
-    """Z3's incremental SAT core fed DIMACS text.
+    """Z3's incremental SAT core fed DIMACS text (a small chunk through the C API).
 
     Clauses go in as DIMACS (``Z3_solver_from_string`` reads it, and successive calls share
     the variables): 2.5x faster for Z3 to parse than the same clauses in SMT-LIB2, and the
-    text is cheaper to build. DIMACS variable ``n`` is the Z3 constant with the *integer*
-    symbol ``n`` (printed ``k!n``), which is how assumptions, model reads and raw callbacks
-    name it.
+    text is cheaper to build. A chunk of a few clauses on a large session goes through the
+    C API instead, in the reader's own order (:meth:`_flush`). DIMACS variable ``n`` is the
+    Z3 constant with the *integer* symbol ``n`` (printed ``k!n``), which is how assumptions,
+    model reads and raw callbacks name it.
 
     Which Z3 solver (``core``): ``"fd"`` (the default) is ``SolverFor("QF_FD")``, Z3's SAT
     solver behind three rewriting layers (enumerations, pseudo-Boolean terms and bounded
