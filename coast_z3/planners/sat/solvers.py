@@ -183,12 +183,10 @@ class Z3Solver:
         ~10x more) and referenced for the context's lifetime, as the model reads' decls."""
         z3, ctx = self._z3, self.ctx.ref()
         inc_ref = _unchecked(z3.Z3_inc_ref)
-        if -lit in self._literal_asts and lit < 0:
-            positive = self._literal_asts[-lit]
-        else:
+        positive = self._literal_asts.get(abs(lit))
+        if positive is None:
             positive = _unchecked(z3.Z3_mk_const)(
-                ctx, _unchecked(z3.Z3_mk_int_symbol)(ctx, abs(lit)),
-                _unchecked(z3.Z3_mk_bool_sort)(ctx))
+                ctx, _unchecked(z3.Z3_mk_int_symbol)(ctx, abs(lit)), self._bool())
             inc_ref(ctx, positive)
             self._literal_asts[abs(lit)] = positive
         if lit > 0:
@@ -257,10 +255,7 @@ class Z3Solver:
             symbol = _unchecked(z3.Z3_mk_int_symbol)
             func_decl = _unchecked(z3.Z3_mk_func_decl)
             inc_ref, to_ast = _unchecked(z3.Z3_inc_ref), _unchecked(z3.Z3_func_decl_to_ast)
-            if self._bool_sort is None:
-                self._bool_sort = z3.Z3_mk_bool_sort(ctx)
-                z3.Z3_inc_ref(ctx, z3.Z3_sort_to_ast(ctx, self._bool_sort))
-            bool_sort, no_sorts = self._bool_sort, self._no_sorts
+            bool_sort, no_sorts = self._bool(), self._no_sorts
             for var in missing:
                 decl = func_decl(ctx, symbol(ctx, var), 0, no_sorts, bool_sort)
                 inc_ref(ctx, to_ast(ctx, decl))  # lives with the context
@@ -272,6 +267,14 @@ class Z3Solver:
                 true.add(var)
         _raise_z3_error(ctx)
         return true
+
+    def _bool(self):
+        """Z3's Boolean sort in this context, made once and referenced (raw pointer)."""
+        if self._bool_sort is None:
+            z3, ctx = self._z3, self.ctx.ref()
+            self._bool_sort = z3.Z3_mk_bool_sort(ctx)
+            z3.Z3_inc_ref(ctx, z3.Z3_sort_to_ast(ctx, self._bool_sort))
+        return self._bool_sort
 
     def failed_assumptions(self) -> list[int]:
         return list(self._core)
